@@ -1,0 +1,196 @@
+"""Equilibria and trims of a built model: solve f(x, u) = 0 by Newton's method with exact Jacobians.
+
+In: a :class:`~tether_ocp.model.TetherModel` and optional constraints (states held at given values,
+controls free or fixed). Out: an :class:`Equilibrium` with ``x``, ``u``, ``residual`` (max |f| in SI
+units), ``success``, ``status`` and ``message``; a failed solve is a result, never a traceback.
+
+At an equilibrium the segment velocities and body rates vanish, which makes the kinematic rows of
+f zero; the unknowns are then the positional states (phi_j, theta_j, eps_j, Phi, Theta, Psi), minus
+any held ones, plus the controls when they are free, and the equations are the 3n + 3 dynamic rows.
+
+Starting guess (documented, no hand-tuning for n = 1..50): a straight tether tilted back by the
+angle whose tangent is the vehicle's drag over the gravity-gradient tension, with each segment
+stretched by its gravity-gradient tension, ``T_j = 3 n^2 sum_{k<=j} m_k d_k`` (d_k the depth of m_k
+below P), and the body aligned with the local-vertical frame. Newton steps are least-squares
+(minimum-norm when the system is under-determined) with a backtracking line search on |f|.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Mapping
+
+import casadi as ca
+import numpy as np
+
+from .errors import ParameterError
+from .model import TetherModel
+
+__all__ = ["Equilibrium", "find_equilibrium", "initial_guess"]
+
+
+@dataclass(frozen=True)
+class Equilibrium:
+    """Result of :func:`find_equilibrium` (SI units).
+
+    Attributes
+    ----------
+    x : ndarray (nx,)
+    u : ndarray (nu,)
+    residual : float
+        max |f(x, u)| over all rows, SI units.
+    success : bool
+    status : str
+        ``"converged"``, ``"max_iterations"``, ``"line_search_failed"`` or ``"singular"``.
+    message : str
+    iterations : int
+    held : dict
+        The states held fixed (name -> value).
+    """
+
+    x: np.ndarray
+    u: np.ndarray
+    residual: float
+    success: bool
+    status: str
+    message: str
+    iterations: int
+    held: dict = field(default_factory=dict)
+
+
+def initial_guess(model: TetherModel) -> np.ndarray:
+    """The documented starting state of :func:`find_equilibrium` (see the module docstring)."""
+    p, n = model.params, model.n_segments
+    nrate = p.orbit.mean_motion
+    L = float(np.sum(model.sigma))
+    # vehicle drag at the straight-down configuration, against the gravity-gradient tension
+    h = p.orbit.radius - L - p.orbit.earth_radius
+    V = nrate * (p.orbit.radius - L)
+    drag = 0.5 * float(p.atmosphere.density(h)) * V**2 * p.vehicle.S * p.aero.CD if p.aerodynamics else 0.0
+    depth = np.cumsum(model.sigma[::-1])[::-1]  # depth of m_j below P
+    tension = 3 * nrate**2 * np.cumsum(model.masses * depth)
+    theta0 = float(np.arctan2(drag, tension[-1] if n > 1 else tension[0]))
+    x = np.zeros(model.nx)
+    for j in range(1, n + 1):
+        x[model.idx_theta(j)] = theta0
+        x[model.idx_eps(j)] = tension[j - 1] * model.sigma[j - 1] / p.tether.EA
+    return x
+
+
+def find_equilibrium(
+    model: TetherModel,
+    *,
+    held: Mapping[str, float] | None = None,
+    controls: str = "fixed",
+    u: np.ndarray | None = None,
+    x0: np.ndarray | None = None,
+    t: float = 0.0,
+    tol: float = 1e-10,
+    max_iter: int = 60,
+) -> Equilibrium:
+    """Solve for an equilibrium (station keeping) or a trim (held states, free controls).
+
+    Parameters
+    ----------
+    model : TetherModel
+    held : mapping of state name -> value, optional
+        Positional states to hold fixed (e.g. ``{"theta_1": 0.25, "phi_1": 0.02}``), SI units.
+    controls : {"fixed", "free"}
+        ``"fixed"``: u is held at `u` (zeros by default: aerodynamic trim at zero deflection);
+        ``"free"``: u is solved for too (starting from `u`), as needed to hold states off their
+        natural equilibrium.
+    u : ndarray (nu,), optional
+        Fixed control, or the starting control when free.
+    x0 : ndarray (nx,), optional
+        Starting state; :func:`initial_guess` by default. Velocities and rates are set to zero.
+    t : float
+        Time at which a time-varying model is evaluated.
+    tol : float
+        Convergence when max |f| <= tol scaled by the row's typical size (SI; 1e-10 default is met
+        to ~1e-13 m/s^2 in practice for n = 1).
+    max_iter : int
+
+    Returns
+    -------
+    Equilibrium
+    """
+    if not isinstance(model, TetherModel):
+        raise ParameterError(f"`model` must be a TetherModel from build_model(); got {type(model).__name__}.")
+    if controls not in ("fixed", "free"):
+        raise ParameterError(f"`controls` must be 'fixed' or 'free'; got {controls!r}.")
+    if not (np.isfinite(tol) and tol > 0):
+        raise ParameterError(f"`tol` must be positive; got {tol!r}.")
+    if not (isinstance(max_iter, int) and max_iter >= 1):
+        raise ParameterError(f"`max_iter` must be an integer >= 1; got {max_iter!r}.")
+    n = model.n_segments
+    npos = 3 * n + 3
+    held = dict(held or {})
+    pos_names = model.state_names[:npos]
+    for name, value in held.items():
+        if name not in pos_names:
+            raise ParameterError(
+                f"`held` may name only positional states {pos_names[:3]}...{pos_names[-3:]}; got {name!r}."
+            )
+        if not np.isfinite(value):
+            raise ParameterError(f"`held[{name!r}]` must be finite; got {value!r}.")
+    u_start = model.check_input(u)
+    x_start = initial_guess(model) if x0 is None else model.check_state(x0).copy()
+    x_start[npos:] = 0.0
+    for name, value in held.items():
+        x_start[pos_names.index(name)] = value
+
+    free_idx = [i for i in range(npos) if pos_names[i] not in held]
+    nfree_x = len(free_idx)
+    nz = nfree_x + (model.nu if controls == "free" else 0)
+    z = ca.SX.sym("z", nz)
+    xs = ca.SX(ca.DM(x_start))
+    for k, i in enumerate(free_idx):
+        xs[i] = z[k]
+    us = z[nfree_x:] if controls == "free" else ca.DM(u_start)
+    g = model.f_t(xs, us, t)[npos:]
+    G = ca.Function("G", [z], [g, ca.jacobian(g, z)])
+    # scale the unknowns (m for stretches, rad for angles) and controls for a well-posed least-squares step
+    z_val = np.concatenate([x_start[free_idx], u_start if controls == "free" else []])
+
+    def eval_g(zv):
+        r, J = G(zv)
+        return np.array(r).ravel(), np.array(J)
+
+    r, J = eval_g(z_val)
+    norm = float(np.max(np.abs(r)))
+    status, it = "max_iterations", 0
+    for it in range(1, max_iter + 1):
+        if not np.all(np.isfinite(J)):
+            status = "singular"
+            break
+        col = np.maximum(np.linalg.norm(J, axis=0), 1e-300)
+        step = -np.linalg.lstsq(J / col, r, rcond=None)[0] / col
+        lam, accepted = 1.0, False
+        while lam > 1e-6:
+            z_try = z_val + lam * step
+            r_try, J_try = eval_g(z_try)
+            n_try = float(np.max(np.abs(r_try))) if np.all(np.isfinite(r_try)) else np.inf
+            if n_try < norm or n_try <= tol:
+                accepted = True
+                break
+            lam *= 0.5
+        if not accepted:
+            status = "line_search_failed"
+            break
+        z_val, r, J, norm = z_try, r_try, J_try, n_try
+        if norm <= tol:
+            status = "converged"
+            break
+    x_out = x_start.copy()
+    x_out[free_idx] = z_val[:nfree_x]
+    u_out = z_val[nfree_x:] if controls == "free" else u_start
+    full_res = float(np.max(np.abs(model.rhs(x_out, u_out, t))))
+    success = status == "converged"
+    msg = {
+        "converged": f"converged in {it} Newton iterations, max |f| = {full_res:.3g}",
+        "max_iterations": f"no convergence in {max_iter} iterations (max |f| = {full_res:.3g})",
+        "line_search_failed": f"line search failed at iteration {it} (max |f| = {full_res:.3g}); the starting guess may be too far",
+        "singular": f"non-finite Jacobian at iteration {it}",
+    }[status]
+    return Equilibrium(x=x_out, u=np.asarray(u_out, dtype=float).copy(), residual=full_res, success=success,
+                       status=status, message=msg, iterations=it, held=held)

@@ -1,0 +1,222 @@
+"""Exact linearization about an equilibrium, modal analysis and controllability.
+
+In: a :class:`~tether_ocp.model.TetherModel` and an :class:`~tether_ocp.equilibrium.Equilibrium`.
+Out: a :class:`LinearSystem` with ``A`` and ``B`` from CasADi derivatives (never finite
+differences), in SI units, its conversion to the paper's units (Table 2 prints eps in km and the
+segment velocities in km/s), and :func:`modal_analysis` / :func:`controllability` on it.
+
+Mode labels come from participation factors ``p_ki = |v_ki w_ik|`` (right and left eigenvectors),
+summed over state groups: tether in-plane (theta, v1), out-of-plane (phi, v2), longitudinal
+(eps, v3), vehicle pitch (Theta, q) and vehicle lateral (Phi, Psi, p, r). For n > 1 the tether
+groups are split further by the number of sign changes of the mode shape along the tether: zero
+changes is the libration (or the fundamental longitudinal mode), k changes the k-th transverse
+(or longitudinal) harmonic.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import casadi as ca
+import numpy as np
+
+from .equilibrium import Equilibrium
+from .errors import ParameterError
+from .model import TetherModel
+
+__all__ = ["LinearSystem", "linearize", "Mode", "modal_analysis", "controllability", "Controllability", "paper_units_scale"]
+
+
+def paper_units_scale(model: TetherModel) -> np.ndarray:
+    """Diagonal T with x_paper = T x_SI: stretches m -> km, segment velocities m/s -> km/s, angles and rates unchanged."""
+    scale = np.ones(model.nx)
+    for j in range(1, model.n_segments + 1):
+        scale[model.idx_eps(j)] = 1e-3
+        for k in (1, 2, 3):
+            scale[model.idx_v(j, k)] = 1e-3
+    return scale
+
+
+@dataclass(frozen=True, eq=False)
+class LinearSystem:
+    """xdot = A (x - x_eq) + B (u - u_eq), SI units, the model's state order.
+
+    Attributes
+    ----------
+    A : ndarray (nx, nx)
+    B : ndarray (nx, nu)
+    x_eq, u_eq : ndarray
+    state_names, input_names : tuple of str
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    x_eq: np.ndarray
+    u_eq: np.ndarray
+    state_names: tuple[str, ...]
+    input_names: tuple[str, ...]
+    paper_scale: np.ndarray
+
+    def to_paper_units(self) -> tuple[np.ndarray, np.ndarray]:
+        """(A, B) with eps in km and v in km/s (the units of the paper's Table 2): T A T^-1, T B."""
+        T = self.paper_scale
+        return T[:, None] * self.A / T[None, :], T[:, None] * self.B
+
+    @cached_property
+    def eigenvalues(self) -> np.ndarray:
+        return np.linalg.eigvals(self.A)
+
+
+def linearize(model: TetherModel, equilibrium: Equilibrium | np.ndarray, u_eq: np.ndarray | None = None, t: float = 0.0) -> LinearSystem:
+    """Exact A = df/dx and B = df/du at the equilibrium, by CasADi automatic differentiation.
+
+    Parameters
+    ----------
+    model : TetherModel
+    equilibrium : Equilibrium or ndarray (nx,)
+        The operating point (an :class:`Equilibrium`, or a state with `u_eq`).
+    u_eq : ndarray (nu,), optional
+        Operating control when `equilibrium` is a bare state (zeros by default).
+    t : float
+        Time for time-varying models.
+    """
+    if not isinstance(model, TetherModel):
+        raise ParameterError(f"`model` must be a TetherModel; got {type(model).__name__}.")
+    if isinstance(equilibrium, Equilibrium):
+        x_eq, u0 = model.check_state(equilibrium.x), model.check_input(equilibrium.u)
+    else:
+        x_eq, u0 = model.check_state(equilibrium), model.check_input(u_eq)
+    jac = _jacobian_function(model)
+    A, B = jac(x_eq, u0, t)
+    return LinearSystem(A=np.array(A), B=np.array(B), x_eq=x_eq.copy(), u_eq=u0.copy(),
+                        state_names=model.state_names, input_names=model.input_names,
+                        paper_scale=paper_units_scale(model))
+
+
+def _jacobian_function(model: TetherModel) -> ca.Function:
+    cached = getattr(model, "_jac_cache", None)
+    if cached is None:
+        x, u, t = model.x_sym, model.u_sym, model.t_sym
+        cached = ca.Function("AB", [x, u, t], [ca.jacobian(model.xdot_expr, x), ca.jacobian(model.xdot_expr, u)])
+        object.__setattr__(model, "_jac_cache", cached)
+    return cached
+
+
+@dataclass(frozen=True)
+class Mode:
+    """One eigenvalue (or conjugate pair, listed once with im >= 0) and its label."""
+
+    label: str
+    eigenvalue: complex
+    eigenvector: np.ndarray
+    participation: dict[str, float]
+
+    @property
+    def frequency(self) -> float:
+        """|Im(lambda)|, rad/s."""
+        return abs(self.eigenvalue.imag)
+
+    @property
+    def time_constant(self) -> float:
+        """-1/Re(lambda), s (negative for unstable modes, inf for Re = 0)."""
+        re = self.eigenvalue.real
+        return np.inf if re == 0 else -1.0 / re
+
+
+def _groups(names: tuple[str, ...]) -> dict[str, list[int]]:
+    groups: dict[str, list[int]] = {"in-plane": [], "out-of-plane": [], "longitudinal": [], "pitch": [], "lateral": []}
+    for i, name in enumerate(names):
+        base = name.split("_")[0]
+        if base in ("theta", "v1"):
+            groups["in-plane"].append(i)
+        elif base in ("phi", "v2"):
+            groups["out-of-plane"].append(i)
+        elif base in ("eps", "v3"):
+            groups["longitudinal"].append(i)
+        elif base in ("Theta", "q"):
+            groups["pitch"].append(i)
+        else:
+            groups["lateral"].append(i)
+    return groups
+
+
+def _sign_changes(values: np.ndarray) -> int:
+    v = values[np.abs(values) > 1e-3 * np.max(np.abs(values))] if np.any(values) else values
+    return int(np.sum(np.diff(np.sign(v)) != 0))
+
+
+def modal_analysis(lin: LinearSystem) -> list[Mode]:
+    """Eigenvalues, eigenvectors and labels of the linear system, slowest (smallest |lambda|) first.
+
+    The eigenvectors are taken in the paper's units (so that stretches and angles weigh alike) and
+    the labels from participation factors, as described in the module docstring.
+    """
+    T = lin.paper_scale
+    A = T[:, None] * lin.A / T[None, :]
+    lam, V = np.linalg.eig(A)
+    W = np.linalg.inv(V)  # rows: left eigenvectors, normalized so that W V = I
+    part = np.abs(V * W.T)
+    groups = _groups(lin.state_names)
+    n_seg = sum(1 for s in lin.state_names if s.startswith("theta_"))
+    modes = []
+    for k in np.argsort(np.abs(lam)):
+        if lam[k].imag < -1e-14 * max(1.0, abs(lam[k])):
+            continue
+        share = {g: float(part[idx, k].sum()) for g, idx in groups.items()}
+        tot = sum(share.values()) or 1.0
+        share = {g: s / tot for g, s in share.items()}
+        group = max(share, key=share.get)
+        label = {"in-plane": "in-plane libration", "out-of-plane": "out-of-plane libration",
+                 "longitudinal": "tether longitudinal", "pitch": "pitch", "lateral": "lateral (roll-yaw)"}[group]
+        if n_seg > 1 and group in ("in-plane", "out-of-plane", "longitudinal"):
+            ang = {"in-plane": "theta_", "out-of-plane": "phi_", "longitudinal": "eps_"}[group]
+            # mode shape: the displacement of each node along the tether, from the segment coordinates
+            seg = np.array([V[i, k] for i, s in enumerate(lin.state_names) if s.startswith(ang)])
+            shape = np.real(seg * np.exp(-1j * np.angle(seg[np.argmax(np.abs(seg))])))
+            changes = _sign_changes(shape)
+            if group == "longitudinal":
+                label = "tether longitudinal" if changes == 0 else f"tether longitudinal {changes + 1}"
+            elif changes > 0:
+                label = f"{group} transverse {changes}"
+        modes.append(Mode(label=label, eigenvalue=complex(lam[k]), eigenvector=V[:, k] / T, participation=share))
+    return modes
+
+
+@dataclass(frozen=True)
+class Controllability:
+    """PBH controllability per mode.
+
+    Attributes
+    ----------
+    rank : int
+        Numerical rank of the controllability matrix's PBH test (nx when every mode is controllable).
+    measures : list of (label, eigenvalue, measure)
+        measure = smallest singular value of [A - lambda I, B] relative to the largest, in paper units.
+    weak : list of str
+        Labels of modes whose measure is below `weak_tol`.
+    """
+
+    rank: int
+    measures: list[tuple[str, complex, float]]
+    weak: list[str]
+    controllable: bool
+
+
+def controllability(lin: LinearSystem, weak_tol: float = 1e-6) -> Controllability:
+    """PBH test per mode of (A, B), in the paper's units, with the weakly controllable modes named."""
+    T = lin.paper_scale
+    A = T[:, None] * lin.A / T[None, :]
+    B = T[:, None] * lin.B
+    B = B / np.maximum(np.linalg.norm(B, axis=0), 1e-300)  # per-input scaling: measure is independent of input units
+    nx = A.shape[0]
+    measures, weak, rank = [], [], nx
+    for mode in modal_analysis(lin):
+        M = np.hstack([A - mode.eigenvalue * np.eye(nx), B])
+        s = np.linalg.svd(M, compute_uv=False)
+        measure = float(s[-1] / s[0])
+        measures.append((mode.label, mode.eigenvalue, measure))
+        if measure < weak_tol:
+            weak.append(mode.label)
+            rank -= 1 if abs(mode.eigenvalue.imag) == 0 else 2
+    return Controllability(rank=rank, measures=measures, weak=weak, controllable=not weak)

@@ -1,0 +1,572 @@
+"""Linear MPC with OSQP on the zero-order-hold discretization of a linear model.
+
+In: a continuous linear model ``ẋ = A x + B u`` about an operating point ``(x_eq, u_eq)``, stage
+weights, a sample time, a horizon and bounds on the *absolute* inputs and states. Out: a stateful
+controller :class:`LinearMPC` whose :meth:`~LinearMPC.step` returns an :class:`MPCStep` (first move,
+status, plan) and whose ``__call__(t, x)`` plugs into the nonlinear closed-loop simulation.
+
+The discretization helpers are pure functions: :func:`discretize_zoh` (exact zero-order hold via
+the augmented matrix exponential) and :func:`discretize_cost` (the exactly sampled quadratic cost,
+Van Loan 1978), so that an MPC with ``Q, R, N = discretize_cost(...)`` minimizes the same integral
+cost as the continuous LQR for piecewise-constant inputs.
+
+The QP is the sparse OSQP form with the deviations ``δx_0..δx_N, δu_0..δu_{N-1}`` as variables,
+
+    minimize    Σ_k (δx_k − r_k)ᵀQ(δx_k − r_k) + 2(δx_k − r_k)ᵀN(δu_k − s_k) + (δu_k − s_k)ᵀR(δu_k − s_k)
+                + (δx_N − r_N)ᵀP(δx_N − r_N)
+    subject to  δx_0 = x − x_eq,   δx_{k+1} = A_d δx_k + B_d δu_k,
+                u_min ≤ u_eq + δu_k ≤ u_max   (k = 0..N−1),
+                x_min ≤ x_eq + δx_k ≤ x_max   (k = 1..N; the measured δx_0 is not constrained),
+
+built and factorized once in the constructor. A step changes only the vectors ``l, u`` (the
+initial state) and ``q`` (the references), and OSQP warm-starts from the previous solution.
+
+References: C. F. Van Loan, "Computing integrals involving the matrix exponential", IEEE TAC 23(3),
+1978; B. Stellato et al., "OSQP: an operator splitting solver for quadratic programs", Math. Prog.
+Comp. 12, 2020 (the MPC example of the OSQP documentation uses the same sparse form).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+import osqp
+import scipy.linalg
+import scipy.sparse as sp
+from numpy.typing import ArrayLike
+
+from ._checks import as_matrix, check_finite, check_square, check_symmetric_pd, check_symmetric_psd
+from .errors import ControlDesignError, ParameterError, ShapeError
+
+__all__ = ["discretize_zoh", "discretize_cost", "MPCStep", "LinearMPC"]
+
+Reference = Callable[[float], tuple[ArrayLike | None, ArrayLike | None]]
+
+
+# ---------------------------------------------------------------- argument checks
+def _check_ab(A: ArrayLike, B: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+    A = check_square("A", as_matrix("A", A))
+    n = A.shape[0]
+    B = np.asarray(B, dtype=float)
+    if B.ndim == 1 and n == B.shape[0]:
+        B = B.reshape(n, 1)
+    B = as_matrix("B", B, (n, None))
+    return A, B
+
+
+def _check_dt(dt: float) -> float:
+    if isinstance(dt, bool) or not isinstance(dt, (int, float, np.integer, np.floating)):
+        raise ParameterError(f"`dt` must be a positive finite number of seconds; got {dt!r}.")
+    if not (math.isfinite(dt) and dt > 0):
+        raise ParameterError(f"`dt` must be a positive finite number of seconds; got {dt!r}.")
+    return float(dt)
+
+
+def _check_vector(name: str, v: ArrayLike, n: int, *, allow_inf: bool = False) -> np.ndarray:
+    """A length-`n` float vector (a scalar is broadcast); NaN always rejected, ±inf only if allowed."""
+    try:
+        a = np.array(v, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ParameterError(f"`{name}` must be a real array of shape ({n},); got {type(v).__name__}.") from exc
+    if a.ndim == 0:
+        a = np.full(n, float(a))
+    if a.shape != (n,):
+        raise ShapeError(f"`{name}` must have shape ({n},); got shape {a.shape}.")
+    if allow_inf:
+        if np.any(np.isnan(a)):
+            raise ParameterError(f"`{name}` must not hold NaN (use ±inf for no bound); NaN at index {int(np.argmax(np.isnan(a)))}.")
+    else:
+        check_finite(name, a)
+    return a
+
+
+def _check_bounds(lo_name: str, lo, hi_name: str, hi, eq_name: str, eq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    n = eq.shape[0]
+    lo = np.full(n, -np.inf) if lo is None else _check_vector(lo_name, lo, n, allow_inf=True)
+    hi = np.full(n, np.inf) if hi is None else _check_vector(hi_name, hi, n, allow_inf=True)
+    if np.any(lo == np.inf) or np.any(hi == -np.inf):
+        raise ParameterError(f"`{lo_name}` may not be +inf and `{hi_name}` may not be -inf.")
+    bad = np.flatnonzero(lo > hi)
+    if bad.size:
+        i = int(bad[0])
+        raise ParameterError(f"`{lo_name}` must be <= `{hi_name}` entrywise; got {lo[i]:.6g} > {hi[i]:.6g} at index {i}.")
+    bad = np.flatnonzero((eq < lo) | (eq > hi))
+    if bad.size:
+        i = int(bad[0])
+        raise ParameterError(
+            f"`{eq_name}` must lie within [`{lo_name}`, `{hi_name}`]; got {eq[i]:.6g} outside "
+            f"[{lo[i]:.6g}, {hi[i]:.6g}] at index {i} (bounds are on absolute values, not deviations)."
+        )
+    return lo, hi
+
+
+def _check_positive_int(name: str, v) -> int:
+    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
+        raise ParameterError(f"`{name}` must be an integer >= 1; got {v!r}.")
+    return int(v)
+
+
+def _check_tolerance(name: str, v) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) or not (math.isfinite(v) and v >= 0):
+        raise ParameterError(f"`{name}` must be a finite number >= 0; got {v!r}.")
+    return float(v)
+
+
+# ---------------------------------------------------------------- discretization
+def discretize_zoh(A: ArrayLike, B: ArrayLike, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Exact zero-order-hold discretization of ``ẋ = A x + B u``.
+
+    Parameters
+    ----------
+    A : array_like, shape (n, n)
+        State matrix (1/s).
+    B : array_like, shape (n, m)
+        Input matrix.
+    dt : float
+        Sample time (s), > 0; ``u`` is held constant over each sample.
+
+    Returns
+    -------
+    Ad : ndarray, shape (n, n)
+        ``expm(A dt)``.
+    Bd : ndarray, shape (n, m)
+        ``∫_0^dt expm(A s) ds B``.
+
+    Notes
+    -----
+    Both come from one exponential of the augmented matrix ``[[A, B], [0, 0]] dt``, which is exact
+    also for singular ``A`` (no ``A⁻¹`` appears).
+    """
+    A, B = _check_ab(A, B)
+    dt = _check_dt(dt)
+    n, m = B.shape
+    M = np.zeros((n + m, n + m))
+    M[:n, :n], M[:n, n:] = A * dt, B * dt
+    E = scipy.linalg.expm(M)
+    return E[:n, :n], E[:n, n:]
+
+
+def discretize_cost(
+    A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike, dt: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Exactly sampled quadratic cost for a zero-order-hold input (Van Loan's method).
+
+    For ``u(t) = u_k`` on ``[k dt, (k+1) dt)``, the integral ``∫ xᵀQ x + uᵀR u dt`` over one sample
+    equals ``x_kᵀQd x_k + 2 x_kᵀNd u_k + u_kᵀRd u_k``.
+
+    Parameters
+    ----------
+    A : array_like, shape (n, n)
+        State matrix (1/s).
+    B : array_like, shape (n, m)
+        Input matrix.
+    Q : array_like, shape (n, n)
+        Continuous state weight, symmetric positive semidefinite.
+    R : array_like, shape (m, m)
+        Continuous input weight, symmetric positive definite.
+    dt : float
+        Sample time (s), > 0.
+
+    Returns
+    -------
+    Qd : ndarray, shape (n, n)
+    Rd : ndarray, shape (m, m)
+    Nd : ndarray, shape (n, m)
+        Pass them to :class:`LinearMPC` as ``Q=Qd, R=Rd, N=Nd`` to make the MPC cost the sampled
+        continuous cost (the weights then carry a factor ``dt``).
+
+    Notes
+    -----
+    With ``F = [[A, B], [0, 0]]`` and ``W = blkdiag(Q, R)``, the exponential of
+    ``[[-Fᵀ, W], [0, F]] dt`` has blocks ``G12`` and ``G22 = expm(F dt)``, and
+    ``∫_0^dt expm(Fᵀs) W expm(F s) ds = G22ᵀ G12`` (Van Loan 1978, Theorem 1).
+    """
+    A, B = _check_ab(A, B)
+    n, m = B.shape
+    Q = check_symmetric_psd("Q", as_matrix("Q", Q, (n, n)))
+    R = check_symmetric_pd("R", as_matrix("R", R, (m, m)))
+    dt = _check_dt(dt)
+    k = n + m
+    F = np.zeros((k, k))
+    F[:n, :n], F[:n, n:] = A, B
+    W = scipy.linalg.block_diag(Q, R)
+    C = np.zeros((2 * k, 2 * k))
+    C[:k, :k], C[:k, k:], C[k:, k:] = -F.T, W, F
+    G = scipy.linalg.expm(C * dt)
+    Wd = G[k:, k:].T @ G[:k, k:]
+    Wd = 0.5 * (Wd + Wd.T)
+    return Wd[:n, :n], Wd[n:, n:], Wd[:n, n:]
+
+
+# ---------------------------------------------------------------- result of one step
+@dataclass(frozen=True)
+class MPCStep:
+    """The outcome of one MPC sample.
+
+    Attributes
+    ----------
+    u : ndarray, shape (m,)
+        Absolute input to apply now. On success, the first move of the plan; otherwise the fallback
+        (see :meth:`LinearMPC.step`).
+    success : bool
+        True only when OSQP reports ``"solved"``.
+    status : str
+        OSQP's status string (``"solved"``, ``"primal infeasible"``, ``"maximum iterations reached"``,
+        ``"solved inaccurate"``, ...).
+    iterations : int
+        ADMM iterations of this solve.
+    solve_time : float
+        Wall-clock time of the whole :meth:`LinearMPC.step` call (s): vector updates, OSQP solve and
+        unpacking.
+    predicted_x : ndarray, shape (horizon + 1, n)
+        Absolute predicted states ``x_0..x_N`` (``x_0`` is the measured state); NaN if not success.
+    predicted_u : ndarray, shape (horizon, m)
+        Absolute planned inputs ``u_0..u_{N-1}``; NaN if not success.
+    cost : float
+        The MPC objective of the plan (the formula in the module docstring, constant terms included);
+        NaN if not success.
+    """
+
+    u: np.ndarray
+    success: bool
+    status: str
+    iterations: int
+    solve_time: float
+    predicted_x: np.ndarray
+    predicted_u: np.ndarray
+    cost: float
+
+
+def _readonly(a: np.ndarray) -> np.ndarray:
+    a = np.array(a, dtype=float)
+    a.flags.writeable = False
+    return a
+
+
+# ---------------------------------------------------------------- the controller
+class LinearMPC:
+    """Receding-horizon linear MPC on the ZOH discretization of ``ẋ = A x + B u``, solved by OSQP.
+
+    Parameters
+    ----------
+    A : array_like, shape (n, n)
+        Continuous state matrix (1/s) of the model linearized about ``(x_eq, u_eq)``.
+    B : array_like, shape (n, m)
+        Continuous input matrix.
+    Q : array_like, shape (n, n)
+        Stage state weight per sample, symmetric positive semidefinite.
+    R : array_like, shape (m, m)
+        Stage input weight per sample, symmetric positive definite.
+    dt : float
+        Sample time (s); also exposed as :attr:`sample_time`.
+    horizon : int
+        Number of moves ``N`` >= 1.
+    x_eq : array_like, shape (n,)
+        Operating-point state (absolute, SI units).
+    u_eq : array_like, shape (m,)
+        Operating-point input (absolute).
+    u_min, u_max : array_like, shape (m,) or scalar, optional
+        Bounds on the absolute input ``u_eq + δu``; ±inf entries mean no bound. ``u_eq`` must lie
+        within them.
+    x_min, x_max : array_like, shape (n,) or scalar, optional
+        Bounds on the absolute predicted states ``x_1..x_N`` (e.g. ``x_min = 0`` at the tether
+        stretch indices ε_j and ``-inf`` elsewhere). ``x_eq`` must lie within them.
+    N : array_like, shape (n, m), optional
+        Stage cross weight (``2 xᵀN u``); ``[[Q, N], [Nᵀ, R]]`` must be positive semidefinite. Use
+        ``Q, R, N = discretize_cost(A, B, Qc, Rc, dt)`` to sample a continuous cost exactly.
+    terminal : "riccati" or array_like, shape (n, n)
+        Terminal weight ``P``: the stabilizing solution of the discrete algebraic Riccati equation
+        of ``(A_d, B_d, Q, R, N)`` (default), or a given symmetric positive semidefinite matrix.
+    reference : callable, optional
+        ``reference(t) -> (x_ref, u_ref)`` used by :meth:`__call__` (either may be None); see
+        :meth:`step` for the accepted shapes. Default: regulate to ``(x_eq, u_eq)``.
+    eps_abs, eps_rel : float
+        OSQP absolute and relative termination tolerances (unscaled residuals).
+    polish : bool
+        Let OSQP polish the ADMM solution (an extra active-set KKT solve; accurate, slower).
+    max_iter : int
+        OSQP iteration limit per step.
+
+    Attributes
+    ----------
+    sample_time : float
+        ``dt`` (s): the simulation holds the input constant between calls.
+    Ad, Bd : ndarray
+        The ZOH discretization.
+    terminal_cost : ndarray, shape (n, n)
+        The terminal weight ``P`` in use.
+    history : tuple of MPCStep
+        Every step taken since construction or :meth:`reset`.
+
+    Notes
+    -----
+    The QP (see the module docstring) is assembled and factorized once; a step updates only the
+    vectors ``q, l, u`` and OSQP warm-starts from the previous primal-dual solution. OSQP itself may
+    still refactorize inside a solve when its adaptive step size ``rho`` changes.
+
+    A step that OSQP does not report as ``"solved"`` does not raise: :meth:`step` returns
+    ``success=False`` with OSQP's status, NaN plans, and the fallback input ``u``: the move of the
+    last successful plan for the current sample (the plan shifted by the number of samples since
+    it was computed), or, when there is none left, ``u_eq`` clipped to the input bounds.
+
+    Examples
+    --------
+    >>> mpc = LinearMPC(A, B, Q, R, dt=10.0, horizon=20, x_eq=x_eq, u_eq=u_eq,
+    ...                 u_min=-0.35, u_max=0.35)            # doctest: +SKIP
+    >>> step = mpc.step(x)                                   # doctest: +SKIP
+    >>> u = mpc(t, x)   # as a controller in the simulation  # doctest: +SKIP
+    """
+
+    def __init__(
+        self,
+        A: ArrayLike,
+        B: ArrayLike,
+        Q: ArrayLike,
+        R: ArrayLike,
+        *,
+        dt: float,
+        horizon: int,
+        x_eq: ArrayLike,
+        u_eq: ArrayLike,
+        u_min: ArrayLike | None = None,
+        u_max: ArrayLike | None = None,
+        x_min: ArrayLike | None = None,
+        x_max: ArrayLike | None = None,
+        N: ArrayLike | None = None,
+        terminal: Literal["riccati"] | ArrayLike = "riccati",
+        reference: Reference | None = None,
+        eps_abs: float = 1e-4,
+        eps_rel: float = 1e-4,
+        polish: bool = False,
+        max_iter: int = 4000,
+    ) -> None:
+        # ---- validate
+        A, B = _check_ab(A, B)
+        n, m = B.shape
+        Q = check_symmetric_psd("Q", as_matrix("Q", Q, (n, n)))
+        R = check_symmetric_pd("R", as_matrix("R", R, (m, m)))
+        Nx = np.zeros((n, m)) if N is None else as_matrix("N", N, (n, m))
+        if N is not None:
+            check_symmetric_psd("[[Q, N], [N^T, R]]", np.block([[Q, Nx], [Nx.T, R]]))
+        dt = _check_dt(dt)
+        horizon = _check_positive_int("horizon", horizon)
+        x_eq = _check_vector("x_eq", x_eq, n)
+        u_eq = _check_vector("u_eq", u_eq, m)
+        u_lo, u_hi = _check_bounds("u_min", u_min, "u_max", u_max, "u_eq", u_eq)
+        x_lo, x_hi = _check_bounds("x_min", x_min, "x_max", x_max, "x_eq", x_eq)
+        if reference is not None and not callable(reference):
+            raise ParameterError(f"`reference` must be a callable t -> (x_ref, u_ref) or None; got {type(reference).__name__}.")
+        eps_abs = _check_tolerance("eps_abs", eps_abs)
+        eps_rel = _check_tolerance("eps_rel", eps_rel)
+        if eps_abs == 0 and eps_rel == 0:
+            raise ParameterError("`eps_abs` and `eps_rel` must not both be 0.")
+        if not isinstance(polish, (bool, np.bool_)):
+            raise ParameterError(f"`polish` must be a bool; got {polish!r}.")
+        max_iter = _check_positive_int("max_iter", max_iter)
+
+        # ---- discretize, terminal weight
+        Ad, Bd = discretize_zoh(A, B, dt)
+        if isinstance(terminal, str):
+            if terminal != "riccati":
+                raise ParameterError(f"`terminal` must be 'riccati' or an (n, n) matrix; got {terminal!r}.")
+            try:
+                P = scipy.linalg.solve_discrete_are(Ad, Bd, Q, R, s=Nx)
+            except (np.linalg.LinAlgError, ValueError) as exc:
+                raise ControlDesignError(
+                    "`terminal`='riccati' needs a stabilizing solution of the discrete Riccati equation "
+                    f"(A_d, B_d stabilizable, no unobservable mode of (A_d, Q) on the unit circle); scipy: {exc}. "
+                    "Hint: pass a terminal matrix."
+                ) from exc
+            P = 0.5 * (P + P.T)
+        else:
+            P = check_symmetric_psd("terminal", check_square("terminal", as_matrix("terminal", terminal, (n, n))))
+
+        self.sample_time: float = dt
+        self.horizon: int = horizon
+        self.n_states, self.n_inputs = n, m
+        self.Ad, self.Bd = _readonly(Ad), _readonly(Bd)
+        self.Q, self.R, self.N, self.terminal_cost = _readonly(Q), _readonly(R), _readonly(Nx), _readonly(P)
+        self.x_eq, self.u_eq = _readonly(x_eq), _readonly(u_eq)
+        self.u_min, self.u_max, self.x_min, self.x_max = map(_readonly, (u_lo, u_hi, x_lo, x_hi))
+        self.reference = reference
+
+        # ---- the sparse QP: z = [δx_0..δx_N, δu_0..δu_{N-1}], objective ½ zᵀH z + qᵀz = J/2 + const
+        nx, nu = (horizon + 1) * n, horizon * m
+        self._nx, self._nu = nx, nu
+        H = sp.block_diag(
+            [sp.kron(sp.eye(horizon), Q), P, sp.kron(sp.eye(horizon), R)], format="csc"
+        )
+        if N is not None:
+            cross = sp.kron(sp.vstack([sp.eye(horizon), sp.csc_matrix((1, horizon))]), Nx)  # (nx, nu)
+            H = (H + sp.bmat([[None, cross], [cross.T, None]], shape=None)).tocsc()
+        dyn = sp.hstack(
+            [
+                sp.kron(sp.eye(horizon + 1), -sp.eye(n)) + sp.kron(sp.eye(horizon + 1, k=-1), Ad),
+                sp.kron(sp.vstack([sp.csc_matrix((1, horizon)), sp.eye(horizon)]), Bd),
+            ]
+        )
+        rows = [dyn]
+        lo = [np.zeros(nx)]
+        hi = [np.zeros(nx)]
+        ui = np.flatnonzero(np.isfinite(u_lo) | np.isfinite(u_hi))
+        if ui.size:
+            S = sp.eye(m, format="csr")[ui]
+            rows.append(sp.hstack([sp.csc_matrix((horizon * ui.size, nx)), sp.kron(sp.eye(horizon), S)]))
+            lo.append(np.tile(u_lo[ui] - u_eq[ui], horizon))
+            hi.append(np.tile(u_hi[ui] - u_eq[ui], horizon))
+        xi = np.flatnonzero(np.isfinite(x_lo) | np.isfinite(x_hi))
+        if xi.size:
+            S = sp.eye(n, format="csr")[xi]
+            sel = sp.kron(sp.hstack([sp.csc_matrix((horizon, 1)), sp.eye(horizon)]), S)  # k = 1..N
+            rows.append(sp.hstack([sel, sp.csc_matrix((horizon * xi.size, nu))]))
+            lo.append(np.tile(x_lo[xi] - x_eq[xi], horizon))
+            hi.append(np.tile(x_hi[xi] - x_eq[xi], horizon))
+        Acon = sp.vstack(rows, format="csc")
+        self._l, self._u = np.concatenate(lo), np.concatenate(hi)
+        self._q = np.zeros(nx + nu)
+        self._solver = osqp.OSQP()
+        self._solver.setup(
+            sp.triu(H, format="csc"), self._q, Acon, self._l, self._u,
+            eps_abs=eps_abs, eps_rel=eps_rel, polishing=bool(polish), max_iter=max_iter,
+            warm_starting=True, verbose=False,
+        )
+        self._q_is_zero = True
+        self.reset()
+
+    # ------------------------------------------------------------ state of the receding horizon
+    def reset(self) -> None:
+        """Forget the history and the last plan, and cold-start the next solve."""
+        self._history: list[MPCStep] = []
+        self._times: list[float] = []
+        self._plan_u: np.ndarray | None = None  # absolute inputs of the last successful plan
+        self._plan_age = 0
+        self._solver.warm_start(x=np.zeros(self._nx + self._nu), y=np.zeros(self._l.size))
+
+    @property
+    def history(self) -> tuple[MPCStep, ...]:
+        """Every :class:`MPCStep` since construction or :meth:`reset`, oldest first."""
+        return tuple(self._history)
+
+    @property
+    def history_times(self) -> np.ndarray:
+        """Time (s) of each history entry as given to :meth:`__call__` (NaN for direct :meth:`step` calls)."""
+        return np.array(self._times, dtype=float)
+
+    # ------------------------------------------------------------ references → q
+    def _deviation_refs(self, x_ref, u_ref) -> tuple[np.ndarray, np.ndarray]:
+        n, m, N = self.n_states, self.n_inputs, self.horizon
+        r = np.zeros((N + 1, n))
+        s = np.zeros((N, m))
+        if x_ref is not None:
+            a = np.asarray(x_ref, dtype=float)
+            if a.shape not in ((n,), (N + 1, n)):
+                raise ShapeError(f"`x_ref` must have shape ({n},) or ({N + 1}, {n}) (rows k = 0..horizon); got shape {a.shape}.")
+            r[:] = check_finite("x_ref", a) - self.x_eq
+        if u_ref is not None:
+            a = np.asarray(u_ref, dtype=float)
+            if a.shape not in ((m,), (N, m)):
+                raise ShapeError(f"`u_ref` must have shape ({m},) or ({N}, {m}) (rows k = 0..horizon-1); got shape {a.shape}.")
+            s[:] = check_finite("u_ref", a) - self.u_eq
+        return r, s
+
+    # ------------------------------------------------------------ one sample
+    def step(self, x: ArrayLike, x_ref: ArrayLike | None = None, u_ref: ArrayLike | None = None) -> MPCStep:
+        """Solve the QP from the measured state `x` and return the first move.
+
+        Parameters
+        ----------
+        x : array_like, shape (n,)
+            Measured absolute state.
+        x_ref : array_like, shape (n,) or (horizon + 1, n), optional
+            Absolute state reference, constant or per stage ``k = 0..N``. Default ``x_eq``.
+        u_ref : array_like, shape (m,) or (horizon, m), optional
+            Absolute input reference, constant or per stage ``k = 0..N-1``. Default ``u_eq``.
+
+        Returns
+        -------
+        MPCStep
+            Also appended to :attr:`history`. If OSQP does not report ``"solved"`` (infeasible,
+            iteration limit, inaccurate), ``success`` is False, the plans are NaN, and ``u`` is the
+            fallback described in the class notes; nothing is raised.
+        """
+        t0 = time.perf_counter()
+        n, m, N = self.n_states, self.n_inputs, self.horizon
+        x = _check_vector("x", x, n)
+        dx0 = x - self.x_eq
+
+        # ---- update vectors only
+        upd: dict[str, np.ndarray] = {}
+        self._l[:n] = -dx0
+        self._u[:n] = -dx0
+        upd["l"], upd["u"] = self._l, self._u
+        if x_ref is not None or u_ref is not None:
+            r, s = self._deviation_refs(x_ref, u_ref)
+            Qr = r[:N] @ self.Q + s @ self.N.T  # rows (Q r_k + N s_k)ᵀ
+            Rs = s @ self.R + r[:N] @ self.N  # rows (R s_k + Nᵀ r_k)ᵀ
+            self._q = -np.concatenate([Qr.ravel(), r[N] @ self.terminal_cost, Rs.ravel()])
+            upd["q"] = self._q
+            self._q_is_zero = False
+        else:
+            r = s = None
+            if not self._q_is_zero:
+                self._q = np.zeros(self._nx + self._nu)
+                upd["q"] = self._q
+                self._q_is_zero = True
+        self._solver.update(**upd)
+        res = self._solver.solve(raise_error=False)
+        status = str(res.info.status)
+        success = int(res.info.status_val) == int(osqp.SolverStatus.OSQP_SOLVED)
+
+        if success:
+            z = res.x
+            dX = z[: self._nx].reshape(N + 1, n)
+            dU = z[self._nx :].reshape(N, m)
+            pred_x = dX + self.x_eq
+            pred_u = np.clip(dU + self.u_eq, self.u_min, self.u_max)  # removes only ADMM-tolerance overshoot
+            u = pred_u[0].copy()
+            cost = self._cost(dX, dU, r, s)
+            self._plan_u, self._plan_age = pred_u, 0
+        else:
+            pred_x = np.full((N + 1, n), np.nan)
+            pred_u = np.full((N, m), np.nan)
+            cost = math.nan
+            self._plan_age += 1
+            if self._plan_u is not None and self._plan_age < N:
+                u = self._plan_u[self._plan_age].copy()
+            else:
+                u = np.clip(self.u_eq, self.u_min, self.u_max)
+            # do not warm-start the next sample from a diverged or infeasible iterate
+            self._solver.warm_start(x=np.zeros(self._nx + self._nu), y=np.zeros(self._l.size))
+
+        out = MPCStep(
+            u=u, success=success, status=status, iterations=int(res.info.iter),
+            solve_time=time.perf_counter() - t0, predicted_x=pred_x, predicted_u=pred_u, cost=cost,
+        )
+        self._history.append(out)
+        self._times.append(math.nan)
+        return out
+
+    def _cost(self, dX: np.ndarray, dU: np.ndarray, r: np.ndarray | None, s: np.ndarray | None) -> float:
+        ex = dX if r is None else dX - r
+        eu = dU if s is None else dU - s
+        e = ex[:-1]
+        J = np.einsum("ki,ij,kj->", e, self.Q, e) + 2.0 * np.einsum("ki,ij,kj->", e, self.N, eu)
+        J += np.einsum("ki,ij,kj->", eu, self.R, eu) + ex[-1] @ self.terminal_cost @ ex[-1]
+        return float(J)
+
+    # ------------------------------------------------------------ as a simulation controller
+    def __call__(self, t: float, x: np.ndarray) -> np.ndarray:
+        """Controller interface of the closed-loop simulation: absolute input at sample time `t`.
+
+        Uses ``reference(t)`` when a reference was given to the constructor; records the step and
+        `t` in :attr:`history` / :attr:`history_times`.
+        """
+        x_ref, u_ref = (None, None) if self.reference is None else self.reference(float(t))
+        out = self.step(x, x_ref, u_ref)
+        self._times[-1] = float(t)
+        return out.u.copy()

@@ -1,0 +1,247 @@
+"""Validated, frozen parameter sets of the tether–vehicle system and the paper's presets.
+
+In: numbers in SI units (kg, m, s, N, rad). Out: frozen dataclasses that every later stage reads
+(:func:`tether_ocp.build_model` takes a :class:`SystemParams`). Variants come from
+``dataclasses.replace``; every construction re-runs the validation, whose errors name the field,
+the rule and the value (:class:`~tether_ocp.errors.ParameterError`). This module imports no CasADi.
+
+Presets
+-------
+:func:`paper_1994` is Table 1 of No & Cochran (JGCD 1994) read faithfully, with the readings
+this package had to choose where the OCR'd table is garbled (see :class:`AeroCoefficients`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+
+from .atmosphere import ExponentialAtmosphere, USStandardAtmosphere1976
+from .errors import ParameterError
+
+__all__ = [
+    "VehicleParams",
+    "AeroCoefficients",
+    "TetherParams",
+    "OrbitParams",
+    "SystemParams",
+    "paper_1994",
+    "MU_EARTH",
+    "R_EARTH",
+    "OMEGA_EARTH",
+]
+
+MU_EARTH = 3.986004418e14  # m^3/s^2, IERS/WGS-84 value
+R_EARTH = 6378.137e3  # m, WGS-84 equatorial radius, used as a sphere for altitude
+OMEGA_EARTH = 7.2921e-5  # rad/s, Earth's rotation rate (7.292115e-5 rounded as in the issue)
+
+
+def _positive(obj, *names: str) -> None:
+    for name in names:
+        value = getattr(obj, name)
+        if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+            raise ParameterError(f"`{type(obj).__name__}.{name}` must be positive and finite; got {value!r}.")
+
+
+def _finite(obj) -> None:
+    for f in fields(obj):
+        value = getattr(obj, f.name)
+        if isinstance(value, (int, float)) and not isinstance(value, bool) and not math.isfinite(value):
+            raise ParameterError(f"`{type(obj).__name__}.{f.name}` must be finite; got {value!r}.")
+
+
+@dataclass(frozen=True)
+class VehicleParams:
+    """Rigid tethered vehicle (Table 1): mass, principal inertias, aerodynamic reference sizes.
+
+    Attributes
+    ----------
+    mass : kg.  Ixx, Iyy, Izz : principal moments of inertia about the body axes, kg m^2.
+    S : reference area, m^2.  c : reference chord (pitch), m.  b : reference span (roll, yaw), m.
+    """
+
+    mass: float = 400.0
+    Ixx: float = 17.4
+    Iyy: float = 87.0
+    Izz: float = 97.5
+    S: float = 1.3
+    c: float = 2.29
+    b: float = 1.13
+
+    def __post_init__(self) -> None:
+        _positive(self, "mass", "Ixx", "Iyy", "Izz", "S", "c", "b")
+        I = (self.Ixx, self.Iyy, self.Izz)
+        for k, name in enumerate(("Ixx", "Iyy", "Izz")):
+            others = sum(I) - I[k]
+            if I[k] > others * (1 + 1e-12):
+                raise ParameterError(
+                    f"`VehicleParams.{name}` = {I[k]!r} breaks the triangle inequality of a rigid body's "
+                    f"principal inertias: it must not exceed the sum of the other two ({others!r})."
+                )
+
+
+@dataclass(frozen=True)
+class AeroCoefficients:
+    """Stability and control derivatives of the vehicle (Table 1, Eqs. 10–13), per radian.
+
+    The rate derivatives multiply p, q, r (rad/s, relative to the local-vertical frame) directly,
+    with no c/2V scaling, as printed in the paper; Table 2's roll and yaw rows confirm this reading.
+
+    Readings chosen where the OCR'd Table 1 is garbled
+    ---------------------------------------------------
+    * The aerodynamic line ends with a second ``C_nβ = 0.17``; it is taken as a duplicate.
+    * The control line prints ``C_yδr = 1.0, C_zδe = −1.0, C_nδe = −1.0, C_nδr = 1.0``: the third is
+      read as the elevator's pitching moment ``Cm_delta_e = −1.0`` (a rudder–elevator yaw coupling
+      would leave the elevator without pitch authority), and ``C_lδa``, absent from the table although
+      Eq. 13 uses it, is set to ``Cl_delta_a = 1.0`` (same magnitude as the other effectiveness
+      entries; an assumption, not a paper value).
+    """
+
+    CD: float = 2.2
+    Cy_beta: float = -0.5
+    Cy_p: float = -0.1
+    Cy_r: float = -0.1
+    Cz_alpha: float = -1.0
+    Cz_q: float = -0.1
+    Cl_beta: float = -0.1
+    Cl_p: float = -0.2
+    Cl_r: float = -0.2
+    Cm_alpha: float = -0.5
+    Cm_q: float = -0.1
+    Cn_beta: float = 0.17
+    Cn_p: float = -0.2
+    Cn_r: float = -1.4
+    Cy_delta_r: float = 1.0
+    Cz_delta_e: float = -1.0
+    Cl_delta_a: float = 1.0
+    Cm_delta_e: float = -1.0
+    Cn_delta_r: float = 1.0
+
+    def __post_init__(self) -> None:
+        _finite(self)
+        if self.CD < 0:
+            raise ParameterError(f"`AeroCoefficients.CD` must be >= 0 (drag opposes the relative wind); got {self.CD!r}.")
+
+
+@dataclass(frozen=True)
+class TetherParams:
+    """The tether: unstretched length, axial stiffness, and (for lumped-mass models) mass and drag.
+
+    Attributes
+    ----------
+    length : total unstretched length, m (Table 1: 100 km).
+    EA : axial stiffness, N (Table 1: 1e4 N). Segment tension is EA*eps/sigma for eps > 0, else 0.
+    linear_density : kg/m. Default 1.0e-3 kg/m: a ~1 mm braided aramid/UHMWPE tether
+        (TSS-1's 2.54 mm conductive tether had 8.2 kg/km). Used only when the model lumps the
+        tether mass (n_segments > 1 by default; the paper's n = 1 segment is massless).
+    diameter : m. Default 1.0e-3 m.
+    drag_coefficient : cross-flow drag coefficient of the tether cylinder. Default 2.2, the
+        free-molecular value for a diffusely reflecting cylinder near 100 km (2.2–2.7 in the literature).
+    """
+
+    length: float = 100e3
+    EA: float = 1.0e4
+    linear_density: float = 1.0e-3
+    diameter: float = 1.0e-3
+    drag_coefficient: float = 2.2
+
+    def __post_init__(self) -> None:
+        _positive(self, "length", "EA")
+        _finite(self)
+        for name in ("linear_density", "diameter", "drag_coefficient"):
+            if getattr(self, name) < 0:
+                raise ParameterError(f"`TetherParams.{name}` must be >= 0; got {getattr(self, name)!r}.")
+
+
+@dataclass(frozen=True)
+class OrbitParams:
+    """The main satellite's prescribed circular orbit and the Earth.
+
+    Attributes
+    ----------
+    radius : orbit radius, m (paper: 6578 km). Must exceed ``earth_radius``.
+    inclination : rad, in [0, pi] (paper's design: 0; station-keeping perturbation: 23.5 deg).
+        With a point-mass Earth it changes only the Earth's rotation vector seen in the
+        local-vertical frame, hence only the wind of a rotating atmosphere.
+    arg_latitude0 : argument of latitude of the main satellite at t = 0, rad.
+    mu, earth_radius, earth_rotation_rate : SI constants (defaults cited in this module).
+    """
+
+    radius: float = 6578e3
+    inclination: float = 0.0
+    arg_latitude0: float = 0.0
+    mu: float = MU_EARTH
+    earth_radius: float = R_EARTH
+    earth_rotation_rate: float = OMEGA_EARTH
+
+    def __post_init__(self) -> None:
+        _positive(self, "radius", "mu", "earth_radius")
+        _finite(self)
+        if self.radius <= self.earth_radius:
+            raise ParameterError(
+                f"`OrbitParams.radius` must exceed `earth_radius` ({self.earth_radius!r} m); got {self.radius!r} m."
+            )
+        if not 0.0 <= self.inclination <= math.pi:
+            raise ParameterError(f"`OrbitParams.inclination` must lie in [0, pi] rad; got {self.inclination!r}.")
+        if self.earth_rotation_rate < 0:
+            raise ParameterError(f"`OrbitParams.earth_rotation_rate` must be >= 0; got {self.earth_rotation_rate!r}.")
+
+    @property
+    def mean_motion(self) -> float:
+        """Orbit rate n = sqrt(mu / radius^3), rad/s."""
+        return math.sqrt(self.mu / self.radius**3)
+
+    @property
+    def period(self) -> float:
+        """Orbit period 2 pi / n, s."""
+        return 2.0 * math.pi / self.mean_motion
+
+
+@dataclass(frozen=True)
+class SystemParams:
+    """Everything :func:`tether_ocp.build_model` needs, with the environment's perturbation switches.
+
+    Attributes
+    ----------
+    vehicle, aero, tether, orbit : the parts above.
+    atmosphere : a :class:`USStandardAtmosphere1976` (default) or :class:`ExponentialAtmosphere`.
+    rotating_atmosphere : if True the air co-rotates with the Earth (an unmodelled perturbation in the
+        paper's station-keeping runs); if False it is at rest in the inertial frame (the design case).
+    aerodynamics : if False, every aerodynamic force and moment is off (used by energy checks).
+    name : a label carried into reports.
+    """
+
+    vehicle: VehicleParams = field(default_factory=VehicleParams)
+    aero: AeroCoefficients = field(default_factory=AeroCoefficients)
+    tether: TetherParams = field(default_factory=TetherParams)
+    orbit: OrbitParams = field(default_factory=OrbitParams)
+    atmosphere: USStandardAtmosphere1976 | ExponentialAtmosphere = field(default_factory=USStandardAtmosphere1976)
+    rotating_atmosphere: bool = False
+    aerodynamics: bool = True
+    name: str = "custom"
+
+    def __post_init__(self) -> None:
+        for name, cls in (("vehicle", VehicleParams), ("aero", AeroCoefficients), ("tether", TetherParams), ("orbit", OrbitParams)):
+            if not isinstance(getattr(self, name), cls):
+                raise ParameterError(f"`SystemParams.{name}` must be a {cls.__name__}; got {type(getattr(self, name)).__name__}.")
+        if not isinstance(self.atmosphere, (USStandardAtmosphere1976, ExponentialAtmosphere)):
+            raise ParameterError(
+                "`SystemParams.atmosphere` must be a USStandardAtmosphere1976 or an ExponentialAtmosphere; "
+                f"got {type(self.atmosphere).__name__}."
+            )
+        for name in ("rotating_atmosphere", "aerodynamics"):
+            if not isinstance(getattr(self, name), bool):
+                raise ParameterError(f"`SystemParams.{name}` must be a bool; got {getattr(self, name)!r}.")
+        if self.orbit.radius - self.tether.length * 1.5 <= self.orbit.earth_radius:
+            raise ParameterError(
+                f"`SystemParams.tether.length` = {self.tether.length!r} m would reach the Earth from an orbit of "
+                f"radius {self.orbit.radius!r} m."
+            )
+
+
+def paper_1994() -> SystemParams:
+    """Table 1 of No & Cochran (1994), read faithfully; equatorial circular orbit of 6578 km, still air.
+
+    The atmosphere, not specified by the paper, is the US Standard Atmosphere 1976.
+    """
+    return SystemParams(name="paper_1994 (Table 1)")
