@@ -325,7 +325,7 @@ def build_model(
         if tension_law == "exact":
             stretch = ca.fmax(eps[j], 0.0)
         else:
-            stretch = smooth_width * ca.log1p(ca.exp(eps[j] / smooth_width))
+            stretch = ca.fmax(eps[j], 0.0) + smooth_width * ca.log1p(ca.exp(-ca.fabs(eps[j]) / smooth_width))  # stable softplus
         tensions.append(teth.EA / sigma[j] * stretch)
 
     forces = []

@@ -1,0 +1,356 @@
+"""An independent Cartesian formulation of the tether–vehicle dynamics, for cross-checking the model.
+
+In: a :class:`~tether_ocp.params.SystemParams`, the number of tether segments, the control kind, and
+the lumped masses and unstretched segment lengths (taken from the model under test, so that both
+formulations lump the tether the same way). Out: a plain-numpy right-hand side ``rhs(t, y, u)`` in
+non-rotating inertial axes, the map ``from_lv_state`` from the model's state (tether angles,
+stretches, Euler angles, segment velocities, body rates) to this state, and the map ``to_lv`` back
+to local-vertical (LV) positions and attitude.
+
+Nothing here uses the LV-frame equations of motion: each mass obeys Newton's law in inertial axes
+(point-mass gravity, segment tensions, tether cross-flow drag, and on the vehicle aerodynamics,
+controls and the second-order gravity-gradient force), and the vehicle's attitude is an inertial
+quaternion driven by Euler's equations in body axes. The LV frame appears only in the two state
+maps and in the body rates relative to LV that the aerodynamic damping derivatives multiply.
+
+State ``y`` (length ``6n + 7``)
+-------------------------------
+``y[0:3n]``   positions of m_1..m_n, inertial axes, m (row j of ``reshape(n, 3)`` is m_{j+1})
+``y[3n:6n]``  their inertial velocities, m/s
+``y[6n:6n+4]`` quaternion (scalar first, Hamilton product) of the body-to-inertial rotation
+``y[6n+4:]``  inertial angular velocity of the vehicle in body axes, rad/s
+
+Positions and velocities are measured from the Earth's centre (``origin="earth"``) or, by default,
+from the main satellite P (``origin="satellite"``), whose inertial motion is known in closed form:
+the axes are inertial either way, but the second choice keeps the 6578 km offset out of the
+integrated numbers, so that ``rtol=1e-12`` bounds the error of the ~100 km quantities compared.
+
+Orbit of P: circular, radius ``R0``, rate ``n = sqrt(mu / R0^3)``, argument of latitude
+``u = u0 + n t``, inclination ``i`` about the inertial X axis (the ascending node; its longitude is
+immaterial for a spherical Earth with an axisymmetric atmosphere).
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from tether_ocp.params import SystemParams
+
+__all__ = ["CartesianReference", "quat_to_dcm"]
+
+
+# ---------------------------------------------------------------- rotations (complex-step safe)
+def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product, scalar first."""
+    a0, a1, a2, a3 = a
+    b0, b1, b2, b3 = b
+    return np.array(
+        [
+            a0 * b0 - a1 * b1 - a2 * b2 - a3 * b3,
+            a0 * b1 + a1 * b0 + a2 * b3 - a3 * b2,
+            a0 * b2 - a1 * b3 + a2 * b0 + a3 * b1,
+            a0 * b3 + a1 * b2 - a2 * b1 + a3 * b0,
+        ]
+    )
+
+
+def _axis_quat(axis: int, angle) -> np.ndarray:
+    """Quaternion of an active rotation by `angle` about coordinate axis `axis` (0, 1, 2)."""
+    q = [np.cos(angle / 2) + 0 * angle, 0 * angle, 0 * angle, 0 * angle]
+    q[1 + axis] = np.sin(angle / 2)
+    return np.array(q)
+
+
+def quat_to_dcm(q: np.ndarray) -> np.ndarray:
+    """Rotation matrix of the unit quaternion `q` (scalar first): v_inertial = C @ v_body."""
+    q0, q1, q2, q3 = q
+    return np.array(
+        [
+            [q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3, 2 * (q1 * q2 - q0 * q3), 2 * (q1 * q3 + q0 * q2)],
+            [2 * (q1 * q2 + q0 * q3), q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3, 2 * (q2 * q3 - q0 * q1)],
+            [2 * (q1 * q3 - q0 * q2), 2 * (q2 * q3 + q0 * q1), q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3],
+        ]
+    )
+
+
+# LV axes at u = 0, i = 0 are (x, y, z)_LV = (Y, Z, X)_inertial: a cyclic permutation, i.e. a
+# rotation by 120 degrees about (1, 1, 1)/sqrt(3).
+_Q_LV0 = np.array([0.5, 0.5, 0.5, 0.5])
+
+
+class CartesianReference:
+    """Newton–Euler dynamics of the lumped tether and the rigid vehicle in inertial axes.
+
+    Parameters
+    ----------
+    params : SystemParams
+        The system; ``params.orbit``, ``params.vehicle``, ``params.aero``, ``params.tether``,
+        ``params.atmosphere`` and the switches ``aerodynamics`` and ``rotating_atmosphere`` are read.
+    n_segments : int
+        Number of tether segments n (masses m_1 = vehicle .. m_n; segment n ends at P).
+    control : {"aero", "thrust"}
+        ``"aero"``: u = (δe, δr, δa), rad. ``"thrust"``: u = (Tx, Ty, Tz, Tl, Tm, Tn), body-axis
+        force (N) and torque (N m) on the vehicle.
+    masses : array_like, shape (n,)
+        Translational masses of m_1..m_n, kg.
+    sigma : array_like, shape (n,)
+        Unstretched lengths of segments 1..n, m.
+    vehicle_tether_drag : bool
+        For n > 1, whether the vehicle node also carries the cross-flow drag of half of segment 1
+        (tangent e3_1). Nodes 2..n always do (tangent normalize(e3_{j-1} + e3_j)).
+    origin : {"satellite", "earth"}
+        Where positions and velocities in ``y`` are measured from (the axes are inertial either way).
+    """
+
+    def __init__(
+        self,
+        params: SystemParams,
+        n_segments: int,
+        control: Literal["aero", "thrust"],
+        *,
+        masses,
+        sigma,
+        vehicle_tether_drag: bool = True,
+        origin: Literal["satellite", "earth"] = "satellite",
+    ) -> None:
+        if control not in ("aero", "thrust"):
+            raise ValueError(f"`control` must be 'aero' or 'thrust'; got {control!r}.")
+        if origin not in ("satellite", "earth"):
+            raise ValueError(f"`origin` must be 'satellite' or 'earth'; got {origin!r}.")
+        masses = np.asarray(masses, dtype=float).ravel()
+        sigma = np.asarray(sigma, dtype=float).ravel()
+        if masses.shape != (n_segments,) or sigma.shape != (n_segments,):
+            raise ValueError(
+                f"`masses` and `sigma` must have shape ({n_segments},); got {masses.shape} and {sigma.shape}."
+            )
+        self.params = params
+        self.n = n_segments
+        self.control = control
+        self.masses = masses
+        self.sigma = sigma
+        self.origin = origin
+        self.nu = 3 if control == "aero" else 6
+        self.ny = 6 * n_segments + 7
+        orb = params.orbit
+        self.mu = orb.mu
+        self.R0 = orb.radius
+        self.mean_motion = np.sqrt(orb.mu / orb.radius**3)
+        self.inertia = np.array([params.vehicle.Ixx, params.vehicle.Iyy, params.vehicle.Izz])
+        # Tether cross-flow drag (lumped on the nodes) exists only when the tether has mass.
+        self.drag_length = np.zeros(n_segments)
+        if n_segments > 1:
+            self.drag_length[1:] = 0.5 * (sigma[:-1] + sigma[1:])
+            if vehicle_tether_drag:
+                self.drag_length[0] = 0.5 * sigma[0]
+
+    # ------------------------------------------------------------ the LV frame and P
+    def _lv_quat(self, t) -> np.ndarray:
+        """Quaternion of the LV-to-inertial rotation at time `t` (complex-step safe)."""
+        u = self.params.orbit.arg_latitude0 + self.mean_motion * t
+        q = _quat_mul(_axis_quat(2, u), _Q_LV0 + 0 * u)
+        return _quat_mul(_axis_quat(0, self.params.orbit.inclination + 0 * u), q)
+
+    def lv_to_inertial(self, t) -> np.ndarray:
+        """C_il(t), shape (3, 3): inertial components of a vector given in LV components."""
+        return quat_to_dcm(self._lv_quat(t))
+
+    def satellite_state(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Inertial position, velocity and acceleration of P at time `t`."""
+        C = self.lv_to_inertial(t)
+        n, R0 = self.mean_motion, self.R0
+        return C[:, 2] * R0, C[:, 0] * (n * R0), -C[:, 2] * (n * n * R0)
+
+    # ------------------------------------------------------------ state maps
+    def from_lv_state(self, x, t) -> np.ndarray:
+        """Map the model's LV state `x` (6n + 6) at time `t` to ``y`` (6n + 7). Complex-step safe."""
+        n = self.n
+        x = np.asarray(x)
+        phi, theta, eps = x[0 : 3 * n : 3], x[1 : 3 * n : 3], x[2 : 3 * n : 3]
+        Phi, Theta, Psi = x[3 * n : 3 * n + 3]
+        vseg = x[3 * n + 3 : 6 * n + 3].reshape(n, 3)
+        pqr = x[6 * n + 3 : 6 * n + 6]
+        cf, sf, ct, st = np.cos(phi), np.sin(phi), np.cos(theta), np.sin(theta)
+        e1 = np.stack([-ct, 0 * ct, st], axis=1)
+        e2 = np.stack([-sf * st, cf, -sf * ct], axis=1)
+        e3 = np.stack([-cf * st, -sf, -cf * ct], axis=1)
+        r_seg = (self.sigma + eps)[:, None] * e3
+        v_seg = vseg[:, 0:1] * e1 + vseg[:, 1:2] * e2 + vseg[:, 2:3] * e3
+        # LV position / LV-seen velocity of m_j relative to P: sums over the segments above it.
+        rho = np.cumsum(r_seg[::-1], axis=0)[::-1]
+        vel = np.cumsum(v_seg[::-1], axis=0)[::-1]
+        Omega = np.array([0.0, self.mean_motion, 0.0])
+        C_il = self.lv_to_inertial(t)
+        pos_rel = rho @ C_il.T
+        vel_rel = (vel + np.cross(Omega, rho)) @ C_il.T
+        if self.origin == "earth":
+            P, Pdot, _ = self.satellite_state(t)
+            pos_rel, vel_rel = pos_rel + P, vel_rel + Pdot
+        # Body attitude: C_lb = C_bl^T = Rz(Psi) Ry(Theta) Rx(Phi) as active rotations.
+        q_lb = _quat_mul(_axis_quat(2, Psi), _quat_mul(_axis_quat(1, Theta), _axis_quat(0, Phi)))
+        q_ib = _quat_mul(self._lv_quat(t), q_lb)
+        C_bl = quat_to_dcm(q_lb).T
+        omega = pqr + C_bl @ Omega
+        return np.concatenate([pos_rel.ravel(), vel_rel.ravel(), q_ib, omega])
+
+    def to_lv(self, y, t) -> dict[str, np.ndarray]:
+        """LV positions of the masses, body attitude and rates relative to LV from ``y`` at `t`.
+
+        Returns
+        -------
+        dict with ``"positions"`` (3, n) m, ``"velocities"`` (3, n) LV-seen m/s, ``"C_bl"`` (3, 3)
+        (LV components to body components), ``"pqr"`` (3,) rad/s relative to LV, body axes.
+        """
+        n = self.n
+        y = np.asarray(y, dtype=float)
+        pos = y[: 3 * n].reshape(n, 3)
+        vel = y[3 * n : 6 * n].reshape(n, 3)
+        if self.origin == "earth":
+            P, Pdot, _ = self.satellite_state(t)
+            pos, vel = pos - P, vel - Pdot
+        C_il = self.lv_to_inertial(t)
+        Omega = np.array([0.0, self.mean_motion, 0.0])
+        rho = pos @ C_il
+        v_lv = vel @ C_il - np.cross(Omega, rho)
+        q = y[6 * n : 6 * n + 4]
+        C_ib = quat_to_dcm(q / np.linalg.norm(q))
+        C_bl = C_ib.T @ C_il
+        pqr = y[6 * n + 4 :] - C_bl @ Omega
+        return {"positions": rho.T, "velocities": v_lv.T, "C_bl": C_bl, "pqr": pqr}
+
+    # ------------------------------------------------------------ forces
+    def _air_velocity(self, R: np.ndarray) -> np.ndarray:
+        if not self.params.rotating_atmosphere:
+            return np.zeros_like(R)
+        w = np.array([0.0, 0.0, self.params.orbit.earth_rotation_rate])
+        return np.cross(w, R)
+
+    def _density(self, R: np.ndarray) -> np.ndarray:
+        h = np.linalg.norm(R, axis=-1) - self.params.orbit.earth_radius
+        return np.atleast_1d(self.params.atmosphere.density(h))
+
+    def _vehicle_loads(self, R1, V1, C_ib, C_il, omega, u) -> tuple[np.ndarray, np.ndarray]:
+        """Inertial force (N) and body torque (N m) on the vehicle, besides gravity and tether."""
+        p = self.params
+        I = self.inertia
+        force_b = np.zeros(3)
+        moment_b = np.zeros(3)
+        # Second-order gravity gradient: F = -grad V2, M = 3 mu / r^5 r x (I r), body axes.
+        r_b = C_ib.T @ R1
+        s = np.linalg.norm(r_b)
+        Ir = I * r_b
+        force_b += -1.5 * self.mu / s**5 * (I.sum() * r_b + 2.0 * Ir - 5.0 * (r_b @ Ir) / s**2 * r_b)
+        moment_b += 3.0 * self.mu / s**5 * np.cross(r_b, Ir)
+        if p.aerodynamics:
+            a, S, c, b = p.aero, p.vehicle.S, p.vehicle.c, p.vehicle.b
+            ub, vb, wb = C_ib.T @ (V1 - self._air_velocity(R1))
+            V = np.sqrt(ub * ub + vb * vb + wb * wb)
+            alpha = np.arctan2(wb, ub)
+            beta = np.arcsin(vb / V)
+            qbar = 0.5 * self._density(R1)[0] * V * V
+            ca_, sa, cb, sb = np.cos(alpha), np.sin(alpha), np.cos(beta), np.sin(beta)
+            i_w = np.array([ca_ * cb, sb, sa * cb])
+            j_w = np.array([-ca_ * sb, cb, -sa * sb])
+            k_w = np.array([-sa, 0.0, ca_])
+            # Body rates relative to the LV frame (the LV frame turns at n about its y axis).
+            C_bl = C_ib.T @ C_il
+            pr, qr, rr = omega - C_bl[:, 1] * self.mean_motion
+            Cx = -a.CD
+            Cy = a.Cy_beta * beta + a.Cy_p * pr + a.Cy_r * rr
+            Cz = a.Cz_alpha * alpha + a.Cz_q * qr
+            Cl = a.Cl_beta * beta + a.Cl_p * pr + a.Cl_r * rr
+            Cm = a.Cm_alpha * alpha + a.Cm_q * qr
+            Cn = a.Cn_beta * beta + a.Cn_p * pr + a.Cn_r * rr
+            moment = np.array([Cl * b / 2, Cm * c / 2, Cn * b / 2])
+            if self.control == "aero":
+                de, dr, da = u
+                Cy = Cy + a.Cy_delta_r * dr
+                Cz = Cz + a.Cz_delta_e * de
+                moment = moment + np.array([b * a.Cl_delta_a * da, c * a.Cm_delta_e * de, b * a.Cn_delta_r * dr])
+            force_b += qbar * S * (Cx * i_w + Cy * j_w + Cz * k_w)
+            moment_b += qbar * S * moment
+        if self.control == "thrust":
+            force_b += np.asarray(u[:3], dtype=float)
+            moment_b += np.asarray(u[3:], dtype=float)
+        return C_ib @ force_b, moment_b
+
+    # ------------------------------------------------------------ right-hand side
+    def rhs(self, t: float, y: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """dy/dt at time `t` (s) for state `y` (6n + 7) and constant control `u` (3 or 6)."""
+        n, mu = self.n, self.mu
+        y = np.asarray(y, dtype=float)
+        u = np.asarray(u, dtype=float).ravel()
+        if u.shape != (self.nu,):
+            raise ValueError(f"`u` must have shape ({self.nu},) for control={self.control!r}; got {u.shape}.")
+        pos = y[: 3 * n].reshape(n, 3)
+        vel = y[3 * n : 6 * n].reshape(n, 3)
+        q = y[6 * n : 6 * n + 4]
+        omega = y[6 * n + 4 :]
+        P, Pdot, Pddot = self.satellite_state(t)
+        if self.origin == "satellite":
+            R, V = pos + P, vel + Pdot
+            top = np.zeros(3)  # P in the state's coordinates
+            frame_acc = Pddot
+        else:
+            R, V = pos, vel
+            top = P
+            frame_acc = np.zeros(3)
+        # Point-mass gravity (minus P's own acceleration when positions are measured from P).
+        r = np.linalg.norm(R, axis=1)
+        acc = -mu * R / r[:, None] ** 3 - frame_acc
+        force = np.zeros((n, 3))
+        # Segment tensions: segment j joins m_j to m_{j+1}; m_{n+1} = P (prescribed motion).
+        upper = np.vstack([pos[1:], top])
+        d = upper - pos
+        L = np.linalg.norm(d, axis=1)
+        T = self.params.tether.EA * np.maximum(L - self.sigma, 0.0) / self.sigma
+        f = (T / L)[:, None] * d
+        force += f
+        force[1:] -= f[:-1]
+        # Tether cross-flow drag on the nodes (lumped tether only).
+        if n > 1 and self.params.aerodynamics:
+            tp = self.params.tether
+            e3 = -d / L[:, None]  # unit vectors from m_{j+1} to m_j
+            tang = e3.copy()
+            tang[1:] = e3[:-1] + e3[1:]
+            tang /= np.linalg.norm(tang, axis=1)[:, None]
+            Vr = V - self._air_velocity(R)
+            Vn = Vr - np.sum(Vr * tang, axis=1)[:, None] * tang
+            rho = self._density(R)
+            coef = 0.5 * rho * tp.drag_coefficient * tp.diameter * self.drag_length
+            force += -(coef * np.linalg.norm(Vn, axis=1))[:, None] * Vn
+        # Vehicle: aerodynamics, controls, gravity gradient; attitude.
+        C_ib = quat_to_dcm(q)
+        F1, M_b = self._vehicle_loads(R[0], V[0], C_ib, self.lv_to_inertial(t), omega, u)
+        force[0] += F1
+        acc = acc + force / self.masses[:, None]
+        I = self.inertia
+        omega_dot = (M_b - np.cross(omega, I * omega)) / I
+        q_dot = 0.5 * _quat_mul(q, np.concatenate([[0.0], omega]))
+        return np.concatenate([vel.ravel(), acc.ravel(), q_dot, omega_dot])
+
+    # ------------------------------------------------------------ integration
+    def simulate(self, y0, u, t_eval, *, rtol: float = 1e-12):
+        """Integrate from ``y0`` at ``t_eval[0]`` with constant `u` by DOP853; returns the solve_ivp result."""
+        t_eval = np.asarray(t_eval, dtype=float)
+        n = self.n
+        scale = np.concatenate(
+            [
+                np.full(3 * n, 1e-7 if self.origin == "satellite" else 1e-6),  # m
+                np.full(3 * n, 1e-10),  # m/s
+                np.full(4, 1e-15),
+                np.full(3, 1e-15),  # rad/s
+            ]
+        )
+        return solve_ivp(
+            self.rhs,
+            (t_eval[0], t_eval[-1]),
+            np.asarray(y0, dtype=float),
+            method="DOP853",
+            t_eval=t_eval,
+            args=(np.asarray(u, dtype=float),),
+            rtol=rtol,
+            atol=scale,
+        )

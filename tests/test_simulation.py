@@ -1,0 +1,95 @@
+"""The simulator: default accuracy over two orbits, controller kinds, saturation, errors."""
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from tether_ocp import ActuatorLimits, ParameterError, StateFeedback, simulate
+
+from conftest import model_and_equilibrium, paper_perturbation
+
+
+def test_default_tolerances_meet_1e6_of_the_excursion_over_two_orbits():
+    m, eq = model_and_equilibrium(1, "aero")
+    x0 = paper_perturbation(m, eq.x)
+    T = 2 * m.params.orbit.period
+    tr = simulate(m, x0, T, dt_output=100.0)
+    # reference: an independent integrator (scipy DOP853, explicit 8th order) at rtol 1e-13 on the same f
+    f = m.f
+    ref = solve_ivp(lambda t, x: np.array(f(x, np.zeros(3))).ravel(), (0, T), x0, method="DOP853",
+                    t_eval=tr.t, rtol=1e-13, atol=1e-13 * np.maximum(np.abs(x0), 1e-3))
+    assert ref.success
+    excursion = np.max(np.abs(ref.y.T - eq.x), axis=0)
+    err = np.max(np.abs(tr.x - ref.y.T), axis=0) / excursion
+    assert np.max(err) <= 1e-6, dict(zip(m.state_names, err))
+
+
+def test_sampled_constant_controller_equals_constant_control():
+    m, eq = model_and_equilibrium(1, "aero")
+    x0 = paper_perturbation(m, eq.x)
+    u = np.array([0.01, -0.005, 0.002])
+
+    class Hold:
+        sample_time = 25.0
+
+        def __call__(self, t, x):
+            return u
+
+    a = simulate(m, x0, 500.0, u=u, dt_output=25.0)
+    b = simulate(m, x0, 500.0, Hold(), dt_output=25.0)
+    assert np.allclose(a.t, b.t)
+    assert np.max(np.abs(a.x - b.x) / np.maximum(np.max(np.abs(a.x - eq.x), axis=0), 1e-12)) < 1e-6
+    assert np.array_equal(b.u_applied[0], u)
+
+
+def test_state_feedback_saturation_never_exceeded():
+    m, eq = model_and_equilibrium(1, "aero")
+    x0 = paper_perturbation(m, eq.x)
+    K = np.zeros((3, m.nx))
+    K[0, m.idx_rates.start + 1] = 100.0  # a deliberately huge pitch-rate gain: commands ~1 rad
+    K[1, m.idx_rates.start + 2] = 100.0
+    lim = ActuatorLimits.symmetric(np.radians([10.0, 10.0, 10.0]))
+    tr = simulate(m, x0, 300.0, StateFeedback(K, eq.x, eq.u, limits=lim), dt_output=1.0)
+    assert tr.success
+    assert np.max(np.abs(tr.u_commanded)) > np.radians(10.0)  # the limit is active
+    assert np.all(np.abs(tr.u_applied) <= np.radians(10.0) + 1e-15)
+
+
+def test_sampled_controller_limits_applied():
+    m, eq = model_and_equilibrium(1, "aero")
+
+    class Bang:
+        sample_time = 10.0
+
+        def __call__(self, t, x):
+            return np.array([1.0, -1.0, 0.5])
+
+    lim = ActuatorLimits.symmetric([0.1, 0.1, 0.1])
+    tr = simulate(m, eq.x, 100.0, Bang(), limits=lim)
+    assert np.all(np.abs(tr.u_applied) <= 0.1) and np.max(np.abs(tr.u_commanded)) == 1.0
+
+
+def test_outputs_shapes():
+    m, eq = model_and_equilibrium(2, "aero")
+    tr = simulate(m, eq.x, 100.0, dt_output=10.0)
+    assert tr.x.shape == (11, 18) and tr.outputs["positions"].shape == (11, 3, 2)
+    assert tr.outputs["tensions"].shape == (11, 2) and tr.outputs["alpha"].shape == (11,)
+    # at the equilibrium nothing moves
+    assert np.max(np.abs(tr.x - eq.x)) < 1e-6
+
+
+@pytest.mark.parametrize("kw, match", [({"t_final": -1.0}, "t_final"), ({"t_final": 10.0, "rtol": 2.0}, "rtol"),
+                                       ({"t_final": 10.0, "dt_output": 0.0}, "dt_output"),
+                                       ({"t_final": 10.0, "t_eval": [0.0, 5.0, 4.0, 10.0]}, "t_eval"),
+                                       ({"t_final": 10.0, "controller": object()}, "controller")])
+def test_bad_calls(kw, match):
+    m, eq = model_and_equilibrium(1, "aero")
+    with pytest.raises(ParameterError, match=match):
+        simulate(m, eq.x, **kw)
+
+
+def test_bad_state_feedback_shapes():
+    with pytest.raises(ParameterError, match=r"`K` must have shape \(3, 12\)"):
+        StateFeedback(np.zeros((3, 11)), np.zeros(12), np.zeros(3))
+    with pytest.raises(ParameterError, match="u_min` must be <= `u_max"):
+        ActuatorLimits([1.0], [0.0])
