@@ -20,7 +20,7 @@ test-all: $(STAMP)
 	$(PY) -m pytest -q
 
 reproduce: $(STAMP)
-	$(PY) -m tether_ocp.studies --all
+	for p in problems/*.py; do echo "== $$p"; $(PY) $$p || exit 1; done
 
 bench: $(STAMP)
 	for b in bench/*.py; do echo "== $$b"; $(PY) $$b || exit 1; done

@@ -57,6 +57,13 @@ def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     )
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b over the last axis (numpy's cross is slow for 3-vectors)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
 def _axis_quat(axis: int, angle) -> np.ndarray:
     """Quaternion of an active rotation by `angle` about coordinate axis `axis` (0, 1, 2)."""
     q = [np.cos(angle / 2) + 0 * angle, 0 * angle, 0 * angle, 0 * angle]
@@ -161,7 +168,7 @@ class CartesianReference:
         """Inertial position, velocity and acceleration of P at time `t`."""
         C = self.lv_to_inertial(t)
         n, R0 = self.mean_motion, self.R0
-        return C[:, 2] * R0, C[:, 0] * (n * R0), -C[:, 2] * (n * n * R0)
+        return C[:, 2] * R0, C[:, 0] * (n * R0), -C[:, 2] * (self.mu / R0**2)
 
     # ------------------------------------------------------------ state maps
     def from_lv_state(self, x, t) -> np.ndarray:
@@ -184,7 +191,7 @@ class CartesianReference:
         Omega = np.array([0.0, self.mean_motion, 0.0])
         C_il = self.lv_to_inertial(t)
         pos_rel = rho @ C_il.T
-        vel_rel = (vel + np.cross(Omega, rho)) @ C_il.T
+        vel_rel = (vel + _cross(Omega, rho)) @ C_il.T
         if self.origin == "earth":
             P, Pdot, _ = self.satellite_state(t)
             pos_rel, vel_rel = pos_rel + P, vel_rel + Pdot
@@ -213,7 +220,7 @@ class CartesianReference:
         C_il = self.lv_to_inertial(t)
         Omega = np.array([0.0, self.mean_motion, 0.0])
         rho = pos @ C_il
-        v_lv = vel @ C_il - np.cross(Omega, rho)
+        v_lv = vel @ C_il - _cross(Omega, rho)
         q = y[6 * n : 6 * n + 4]
         C_ib = quat_to_dcm(q / np.linalg.norm(q))
         C_bl = C_ib.T @ C_il
@@ -222,41 +229,38 @@ class CartesianReference:
 
     # ------------------------------------------------------------ forces
     def _air_velocity(self, R: np.ndarray) -> np.ndarray:
+        """Inertial air velocity at inertial positions `R` (..., 3): zero, or w_E Z x R."""
         if not self.params.rotating_atmosphere:
             return np.zeros_like(R)
-        w = np.array([0.0, 0.0, self.params.orbit.earth_rotation_rate])
-        return np.cross(w, R)
+        return _cross(np.array([0.0, 0.0, self.params.orbit.earth_rotation_rate]), R)
 
-    def _density(self, R: np.ndarray) -> np.ndarray:
-        h = np.linalg.norm(R, axis=-1) - self.params.orbit.earth_radius
-        return np.atleast_1d(self.params.atmosphere.density(h))
+    def _vehicle_loads(self, R1, V_air, density, C_ib, C_il, omega, u) -> tuple[np.ndarray, np.ndarray]:
+        """Inertial force (N) and body torque (N m) on the vehicle, besides point-mass gravity and tether.
 
-    def _vehicle_loads(self, R1, V1, C_ib, C_il, omega, u) -> tuple[np.ndarray, np.ndarray]:
-        """Inertial force (N) and body torque (N m) on the vehicle, besides gravity and tether."""
+        `R1` inertial position from the Earth's centre, `V_air` air-relative inertial velocity.
+        """
         p = self.params
         I = self.inertia
-        force_b = np.zeros(3)
-        moment_b = np.zeros(3)
         # Second-order gravity gradient: F = -grad V2, M = 3 mu / r^5 r x (I r), body axes.
         r_b = C_ib.T @ R1
-        s = np.linalg.norm(r_b)
+        s2 = r_b @ r_b
+        s5 = s2 * s2 * np.sqrt(s2)
         Ir = I * r_b
-        force_b += -1.5 * self.mu / s**5 * (I.sum() * r_b + 2.0 * Ir - 5.0 * (r_b @ Ir) / s**2 * r_b)
-        moment_b += 3.0 * self.mu / s**5 * np.cross(r_b, Ir)
+        force_b = -1.5 * self.mu / s5 * (I.sum() * r_b + 2.0 * Ir - 5.0 * (r_b @ Ir) / s2 * r_b)
+        moment_b = 3.0 * self.mu / s5 * _cross(r_b, Ir)
         if p.aerodynamics:
             a, S, c, b = p.aero, p.vehicle.S, p.vehicle.c, p.vehicle.b
-            ub, vb, wb = C_ib.T @ (V1 - self._air_velocity(R1))
+            ub, vb, wb = C_ib.T @ V_air
             V = np.sqrt(ub * ub + vb * vb + wb * wb)
             alpha = np.arctan2(wb, ub)
             beta = np.arcsin(vb / V)
-            qbar = 0.5 * self._density(R1)[0] * V * V
+            qbar = 0.5 * density * V * V
             ca_, sa, cb, sb = np.cos(alpha), np.sin(alpha), np.cos(beta), np.sin(beta)
             i_w = np.array([ca_ * cb, sb, sa * cb])
             j_w = np.array([-ca_ * sb, cb, -sa * sb])
             k_w = np.array([-sa, 0.0, ca_])
             # Body rates relative to the LV frame (the LV frame turns at n about its y axis).
-            C_bl = C_ib.T @ C_il
-            pr, qr, rr = omega - C_bl[:, 1] * self.mean_motion
+            pr, qr, rr = omega - (C_ib.T @ C_il[:, 1]) * self.mean_motion
             Cx = -a.CD
             Cy = a.Cy_beta * beta + a.Cy_p * pr + a.Cy_r * rr
             Cz = a.Cz_alpha * alpha + a.Cz_q * qr
@@ -269,11 +273,11 @@ class CartesianReference:
                 Cy = Cy + a.Cy_delta_r * dr
                 Cz = Cz + a.Cz_delta_e * de
                 moment = moment + np.array([b * a.Cl_delta_a * da, c * a.Cm_delta_e * de, b * a.Cn_delta_r * dr])
-            force_b += qbar * S * (Cx * i_w + Cy * j_w + Cz * k_w)
-            moment_b += qbar * S * moment
+            force_b = force_b + qbar * S * (Cx * i_w + Cy * j_w + Cz * k_w)
+            moment_b = moment_b + qbar * S * moment
         if self.control == "thrust":
-            force_b += np.asarray(u[:3], dtype=float)
-            moment_b += np.asarray(u[3:], dtype=float)
+            force_b = force_b + u[:3]
+            moment_b = moment_b + u[3:]
         return C_ib @ force_b, moment_b
 
     # ------------------------------------------------------------ right-hand side
@@ -288,7 +292,8 @@ class CartesianReference:
         vel = y[3 * n : 6 * n].reshape(n, 3)
         q = y[6 * n : 6 * n + 4]
         omega = y[6 * n + 4 :]
-        P, Pdot, Pddot = self.satellite_state(t)
+        C_il = self.lv_to_inertial(t)
+        P, Pdot, Pddot = C_il[:, 2] * self.R0, C_il[:, 0] * (self.mean_motion * self.R0), -C_il[:, 2] * (mu / self.R0**2)
         if self.origin == "satellite":
             R, V = pos + P, vel + Pdot
             top = np.zeros(3)  # P in the state's coordinates
@@ -298,37 +303,38 @@ class CartesianReference:
             top = P
             frame_acc = np.zeros(3)
         # Point-mass gravity (minus P's own acceleration when positions are measured from P).
-        r = np.linalg.norm(R, axis=1)
-        acc = -mu * R / r[:, None] ** 3 - frame_acc
-        force = np.zeros((n, 3))
+        r = np.sqrt(np.sum(R * R, axis=1))
+        acc = -mu * R / (r * r * r)[:, None] - frame_acc
         # Segment tensions: segment j joins m_j to m_{j+1}; m_{n+1} = P (prescribed motion).
-        upper = np.vstack([pos[1:], top])
-        d = upper - pos
-        L = np.linalg.norm(d, axis=1)
+        d = np.vstack([pos[1:], top]) - pos
+        L = np.sqrt(np.sum(d * d, axis=1))
         T = self.params.tether.EA * np.maximum(L - self.sigma, 0.0) / self.sigma
         f = (T / L)[:, None] * d
-        force += f
+        force = f.copy()
         force[1:] -= f[:-1]
+        if self.params.aerodynamics:
+            density = np.atleast_1d(self.params.atmosphere.density(r - self.params.orbit.earth_radius))
+            V_air = V - self._air_velocity(R)
+        else:
+            density, V_air = np.zeros(n), V
         # Tether cross-flow drag on the nodes (lumped tether only).
         if n > 1 and self.params.aerodynamics:
             tp = self.params.tether
             e3 = -d / L[:, None]  # unit vectors from m_{j+1} to m_j
             tang = e3.copy()
             tang[1:] = e3[:-1] + e3[1:]
-            tang /= np.linalg.norm(tang, axis=1)[:, None]
-            Vr = V - self._air_velocity(R)
-            Vn = Vr - np.sum(Vr * tang, axis=1)[:, None] * tang
-            rho = self._density(R)
-            coef = 0.5 * rho * tp.drag_coefficient * tp.diameter * self.drag_length
-            force += -(coef * np.linalg.norm(Vn, axis=1))[:, None] * Vn
+            tang /= np.sqrt(np.sum(tang * tang, axis=1))[:, None]
+            Vn = V_air - np.sum(V_air * tang, axis=1)[:, None] * tang
+            coef = 0.5 * density * tp.drag_coefficient * tp.diameter * self.drag_length
+            force -= (coef * np.sqrt(np.sum(Vn * Vn, axis=1)))[:, None] * Vn
         # Vehicle: aerodynamics, controls, gravity gradient; attitude.
         C_ib = quat_to_dcm(q)
-        F1, M_b = self._vehicle_loads(R[0], V[0], C_ib, self.lv_to_inertial(t), omega, u)
+        F1, M_b = self._vehicle_loads(R[0], V_air[0], density[0], C_ib, C_il, omega, u)
         force[0] += F1
         acc = acc + force / self.masses[:, None]
         I = self.inertia
-        omega_dot = (M_b - np.cross(omega, I * omega)) / I
-        q_dot = 0.5 * _quat_mul(q, np.concatenate([[0.0], omega]))
+        omega_dot = (M_b - _cross(omega, I * omega)) / I
+        q_dot = 0.5 * _quat_mul(q, np.array([0.0, omega[0], omega[1], omega[2]]))
         return np.concatenate([vel.ravel(), acc.ravel(), q_dot, omega_dot])
 
     # ------------------------------------------------------------ integration

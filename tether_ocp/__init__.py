@@ -6,9 +6,9 @@ Pipeline: params -> build_model -> find_equilibrium -> linearize -> control laws
 from .atmosphere import ExponentialAtmosphere, USStandardAtmosphere1976
 from .equilibrium import Equilibrium, find_equilibrium, initial_guess
 from .errors import ControlDesignError, ParameterError, ShapeError, SolverError, TetherOCPError
-from .linearization import LinearSystem, Mode, controllability, linearize, modal_analysis
+from .linearization import LinearSystem, Mode, controllability, linearize, modal_analysis, simulate_linear
 from .model import OUTPUT_NAMES, TetherModel, build_model
-from .params import AeroCoefficients, OrbitParams, SystemParams, TetherParams, VehicleParams, paper_1994
+from .params import AeroCoefficients, OrbitParams, SystemParams, TetherParams, VehicleParams, paper_1994, paper_1994_calibrated
 from .simulation import ActuatorLimits, StateFeedback, Trajectory, simulate
 
 __version__ = "0.1.0"

@@ -264,17 +264,41 @@ def _reference(z_r: Reference, n: int, t0: float, t_f: float) -> np.ndarray | Ca
 
 
 # ---------------------------------------------------------------- exact method: helpers
+_PADE9 = (17643225600.0, 8821612800.0, 2075673600.0, 302702400.0, 30270240.0, 2162160.0, 110880.0, 3960.0, 90.0, 1.0)
+
+
+def _expm_small(X: np.ndarray) -> np.ndarray:
+    """``e^X`` by the [9/9] Padé approximant, accurate to roundoff for ‖X‖₁ ≤ 2.1 (Higham 2005, θ₉).
+
+    numpy-only on purpose: on small matrices ``scipy.linalg.expm`` can be 100× slower when numpy's
+    and scipy's bundled OpenBLAS thread pools contend for the cores.
+    """
+    b = _PADE9
+    I = np.eye(len(X))
+    X2 = X @ X
+    X4 = X2 @ X2
+    X6 = X4 @ X2
+    X8 = X4 @ X4
+    U = X @ (b[9] * X8 + b[7] * X6 + b[5] * X4 + b[3] * X2 + b[1] * I)
+    V = b[8] * X8 + b[6] * X6 + b[4] * X4 + b[2] * X2 + b[0] * I
+    return np.linalg.solve(V - U, V + U)
+
+
 def _transition(F: np.ndarray, G: np.ndarray, delta: float) -> tuple[np.ndarray, np.ndarray]:
-    """``E = e^{Fδ}`` and ``W = ∫_0^δ e^{Fρ} G e^{Fᵀρ} dρ``: Van Loan on ``δ/2^k`` (‖F‖δ/2^k ≤ ½), then doubling."""
+    """``E = e^{Fδ}`` and ``W = ∫_0^δ e^{Fρ} G e^{Fᵀρ} dρ``: Van Loan on ``δ/2^k``, then exact doubling.
+
+    The substep makes the Van Loan block ``[[−F, G], [0, Fᵀ]] δ/2^k`` of 1-norm ≤ 1; the doubling
+    ``W(2h) = W(h) + E(h) W(h) E(h)ᵀ``, ``E(2h) = E(h)²`` only adds PSD terms and never forms the
+    growing ``e^{−Fδ}``.
+    """
     n = F.shape[0]
-    k = max(0, math.ceil(math.log2(max(np.linalg.norm(F, 1) * delta, 1e-300) / 0.5)))
-    h = delta / 2.0**k
     M = np.zeros((2 * n, 2 * n))
-    M[:n, :n], M[:n, n:], M[n:, n:] = -F * h, G * h, F.T * h
-    X = scipy.linalg.expm(M)
+    M[:n, :n], M[:n, n:], M[n:, n:] = -F, G, F.T
+    k = max(0, math.ceil(math.log2(max(np.linalg.norm(M, 1) * delta, 1e-300))))
+    X = _expm_small(M * (delta / 2.0**k))
     E = X[n:, n:].T
     W = E @ X[:n, n:]
-    for _ in range(k):  # W(2h) = W(h) + E(h) W(h) E(h)ᵀ, E(2h) = E(h)²
+    for _ in range(k):
         W = W + E @ W @ E.T
         E = E @ E
     return E, 0.5 * (W + W.T)
@@ -364,6 +388,7 @@ def _exact(A, B, Q, R, G, S_inf, S_f, z_f, z_r, t0, t_f, tau):
         D.append(_flow(D[-1], *trans(float(tau[j] - tau[j - 1]))))
     D = np.array(D)
 
+    @lru_cache(maxsize=32)  # Radau re-evaluates the same stage times during its Newton iterations
     def dense_aug(t: float) -> np.ndarray:
         ta = t_f - t
         j = max(0, int(np.searchsorted(tau, ta, side="right")) - 1)

@@ -25,7 +25,7 @@ from .equilibrium import Equilibrium
 from .errors import ParameterError
 from .model import TetherModel
 
-__all__ = ["LinearSystem", "linearize", "Mode", "modal_analysis", "controllability", "Controllability", "paper_units_scale"]
+__all__ = ["LinearSystem", "linearize", "Mode", "modal_analysis", "controllability", "Controllability", "paper_units_scale", "simulate_linear"]
 
 
 def paper_units_scale(model: TetherModel) -> np.ndarray:
@@ -220,3 +220,40 @@ def controllability(lin: LinearSystem, weak_tol: float = 1e-6) -> Controllabilit
             weak.append(mode.label)
             rank -= 1 if abs(mode.eigenvalue.imag) == 0 else 2
     return Controllability(rank=rank, measures=measures, weak=weak, controllable=not weak)
+
+
+def simulate_linear(lin: LinearSystem, dx0: np.ndarray, t: np.ndarray, du: np.ndarray | None = None) -> np.ndarray:
+    """Exact response of the linear model, x(t) = x_eq + e^{A t} dx0 (+ constant input `du`), on a uniform grid.
+
+    Parameters
+    ----------
+    lin : LinearSystem
+    dx0 : ndarray (nx,)
+        Initial deviation from ``lin.x_eq``.
+    t : ndarray (n_t,)
+        Uniformly spaced times starting at 0.
+    du : ndarray (nu,), optional
+        Constant input deviation.
+
+    Returns
+    -------
+    ndarray (n_t, nx): absolute states.
+    """
+    from scipy.linalg import expm
+
+    t = np.asarray(t, dtype=float)
+    dt = np.diff(t)
+    if t.size < 2 or t[0] != 0.0 or np.any(np.abs(dt - dt[0]) > 1e-9 * max(1.0, abs(dt[0]))) or dt[0] <= 0:
+        raise ParameterError("`t` must be a uniform increasing grid starting at 0.")
+    nx, nu = lin.B.shape
+    du = np.zeros(nu) if du is None else np.asarray(du, dtype=float)
+    M = np.zeros((nx + nu, nx + nu))
+    M[:nx, :nx], M[:nx, nx:] = lin.A, lin.B
+    E = expm(M * dt[0])
+    Phi, Gam = E[:nx, :nx], E[:nx, nx:]
+    out = np.empty((t.size, nx))
+    x = np.asarray(dx0, dtype=float).copy()
+    for k in range(t.size):
+        out[k] = x
+        x = Phi @ x + Gam @ du
+    return out + lin.x_eq

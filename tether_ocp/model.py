@@ -217,6 +217,7 @@ def build_model(
     tension_law: TensionLaw = "exact",
     smooth_width: float = 1.0,
     tether_mass: TetherMass = "auto",
+    theta_kinematics: Literal["consistent", "paper_eq5"] = "consistent",
 ) -> TetherModel:
     """Build the symbolic model.
 
@@ -236,6 +237,10 @@ def build_model(
         Width of the smooth tension law, m (> 0).
     tether_mass : {"auto", "none", "lumped"}
         See the module docstring.
+    theta_kinematics : {"consistent", "paper_eq5"}
+        ``"consistent"`` (default): theta_dot = v1 / ((sigma + eps) cos(phi)). ``"paper_eq5"``: the
+        cos(theta) printed in Eq. 5, kept only to show its effect in the reproduction report; it is
+        kinematically wrong (the position it integrates is not the one whose velocity v describes).
 
     Returns
     -------
@@ -255,6 +260,8 @@ def build_model(
     if tether_mass not in ("auto", "none", "lumped"):
         raise ParameterError(f"`tether_mass` must be 'auto', 'none' or 'lumped'; got {tether_mass!r}.")
     mass_mode = ("none" if n == 1 else "lumped") if tether_mass == "auto" else tether_mass
+    if theta_kinematics not in ("consistent", "paper_eq5"):
+        raise ParameterError(f"`theta_kinematics` must be 'consistent' or 'paper_eq5'; got {theta_kinematics!r}.")
 
     veh, aero, teth, orb = params.vehicle, params.aero, params.tether, params.orbit
     mu, R0, nrate = orb.mu, orb.radius, orb.mean_motion
@@ -288,7 +295,7 @@ def build_model(
     for j in range(n):
         e1, e2, e3 = segment_frame(phi[j], theta[j])
         L = sigma[j] + eps[j]
-        theta_dot = vcomp[j][0] / (L * ca.cos(phi[j]))
+        theta_dot = vcomp[j][0] / (L * ca.cos(phi[j] if theta_kinematics == "consistent" else theta[j]))
         phi_dot = -vcomp[j][1] / L
         frames.append((e1, e2, e3))
         r_seg.append(L * e3)

@@ -26,6 +26,8 @@ __all__ = [
     "OrbitParams",
     "SystemParams",
     "paper_1994",
+    "paper_1994_calibrated",
+    "CALIBRATED_VALUES",
     "MU_EARTH",
     "R_EARTH",
     "OMEGA_EARTH",
@@ -245,3 +247,31 @@ def paper_1994() -> SystemParams:
     The atmosphere, not specified by the paper, is the US Standard Atmosphere 1976.
     """
     return SystemParams(name="paper_1994 (Table 1)")
+
+
+#: Output of :func:`tether_ocp.calibration.fit_table2` from Table 1 (rounded to 5 significant digits;
+#: ``tests/test_calibration.py`` re-runs the fit and checks these against it; ``problems/paper_table2.py``
+#: reports the fit and its residual). rho0 is the density at h0, the altitude of the paper's printed
+#: equilibrium (x = -24.55 km, z = -98.73 km); H the local scale height; Cm_alpha the pitch stiffness
+#: that Table 2's pitch row and pitch eigenvalue imply.
+CALIBRATED_VALUES = {"rho0_kg_m3": 5.1625e-07, "H_m": 6059.3, "Cm_alpha": -0.039555}
+
+
+def paper_equilibrium_altitude_m(orbit: OrbitParams | None = None) -> float:
+    """Altitude of the paper's printed equilibrium (x = -24.55 km, z = -98.73 km) over the spherical Earth, m."""
+    o = orbit or OrbitParams()
+    return math.hypot(-24.55e3, o.radius - 98.73e3) - o.earth_radius
+
+
+def paper_1994_calibrated() -> SystemParams:
+    """Table 1 with the inputs that reproduce Table 2 (see :data:`CALIBRATED_VALUES`).
+
+    Differences from :func:`paper_1994`: an exponential atmosphere fitted at the vehicle's altitude
+    (density 13 % above the US Standard Atmosphere 1976 there) and ``Cm_alpha = -0.0396`` instead of
+    Table 1's -0.5. Everything else is Table 1.
+    """
+    base = paper_1994()
+    atm = ExponentialAtmosphere(CALIBRATED_VALUES["rho0_kg_m3"], paper_equilibrium_altitude_m(base.orbit), CALIBRATED_VALUES["H_m"])
+    aero = AeroCoefficients(**{**{f.name: getattr(base.aero, f.name) for f in fields(base.aero)}, "Cm_alpha": CALIBRATED_VALUES["Cm_alpha"]})
+    return SystemParams(vehicle=base.vehicle, aero=aero, tether=base.tether, orbit=base.orbit, atmosphere=atm,
+                        name="paper_1994_calibrated (fit to Table 2)")

@@ -1,0 +1,506 @@
+"""Infinite-horizon continuous-time LQR: ``A, B, Q, R`` (and a cross weight ``N``) in; the gain ``K``, the stabilizing Riccati solution ``S`` and the closed-loop eigenvalues ``E`` out.
+
+The problem is python-control's: minimize ``J = ∫ (xᵀQx + uᵀRu + 2xᵀNu) dt`` subject to
+``ẋ = Ax + Bu``; the optimal law is ``u = -K x`` with ``K = R⁻¹(BᵀS + Nᵀ)``, where ``S`` is the
+stabilizing solution of the continuous algebraic Riccati equation (CARE)
+
+    AᵀS + SA - (SB + N) R⁻¹ (BᵀS + Nᵀ) + Q = 0,
+
+and ``E`` are the eigenvalues of ``A - BK``. :func:`lqr` validates every argument first (shapes,
+finiteness, definiteness, stabilizability, detectability; a failed rule raises with the argument,
+the rule, the value and, for a mode, its eigenvalue), then solves the CARE by the ordered real Schur
+form of the (symplectically balanced) Hamiltonian matrix and refines the result with at most two
+Newton–Kleinman steps when the relative residual is above ``1e-13``. :func:`bryson` turns
+physical bounds into diagonal weights; :func:`riccati_residual` measures any candidate ``S``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import Iterator, Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.linalg import lapack as _lapack
+
+from ._checks import as_matrix, check_square, check_symmetric_pd, check_symmetric_psd
+from .errors import ControlDesignError, ParameterError, ShapeError
+
+__all__ = ["LQRResult", "lqr", "riccati_residual", "bryson"]
+
+_EPS = float(np.finfo(float).eps)
+_TINY = float(np.finfo(float).tiny)
+# A mode is tested by PBH when Re λ ≥ -_RE_TOL·‖A‖₁ (≈ 4500 ε: the imaginary axis within rounding).
+_RE_TOL = 1e-12
+# A mode counts as uncontrollable (unobservable) when its left (right) eigenspace is within this
+# angle (in radians, ≈ √ε) of the orthogonal complement of range(B) (of the null space of Q).
+_PBH_TOL = 1e-8
+# Newton–Kleinman refinement runs while the relative residual is above this, at most _MAX_NEWTON times.
+_RESIDUAL_TARGET = 1e-13
+_MAX_NEWTON = 2
+
+_dgees = _lapack.dgees
+_dtrsyl = _lapack.dtrsyl
+_dgebal = _lapack.dgebal
+_dgesv = _lapack.dgesv
+_dpotrf = _lapack.dpotrf
+_dtrtrs = _lapack.dtrtrs
+
+
+@dataclass(frozen=True)
+class LQRResult:
+    """An infinite-horizon LQR design; unpacks as ``K, S, E = lqr(A, B, Q, R)``.
+
+    Attributes
+    ----------
+    K : ndarray, shape (m, n)
+        State-feedback gain of the law ``u = -K x``.
+    S : ndarray, shape (n, n)
+        Stabilizing solution of the CARE (symmetric positive semidefinite); the optimal cost from
+        ``x0`` is ``x0ᵀ S x0``.
+    E : ndarray, shape (n,), complex
+        Eigenvalues of ``A - B K`` (all with negative real part), as computed by LAPACK ``dgeev``.
+    riccati_residual : float
+        Relative CARE residual of ``S`` as defined in :func:`riccati_residual`.
+    method : {"schur", "schur+newton"}
+        ``"schur"``: ordered Schur form of the Hamiltonian only; ``"schur+newton"``: followed by
+        ``newton_steps`` Newton–Kleinman refinement steps.
+    newton_steps : int
+        Number of Newton–Kleinman steps taken (0, 1 or 2).
+    """
+
+    K: NDArray[np.float64]
+    S: NDArray[np.float64]
+    E: NDArray[np.complex128]
+    riccati_residual: float
+    method: Literal["schur", "schur+newton"]
+    newton_steps: int
+
+    def __iter__(self) -> Iterator[np.ndarray]:
+        """Yield ``K``, ``S``, ``E`` (python-control's return order)."""
+        yield self.K
+        yield self.S
+        yield self.E
+
+
+# ------------------------------------------------------------------------------------------------
+# public functions
+# ------------------------------------------------------------------------------------------------
+def lqr(A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike, N: ArrayLike | None = None) -> LQRResult:
+    """Infinite-horizon continuous-time linear-quadratic regulator.
+
+    Minimizes ``∫₀^∞ (xᵀQx + uᵀRu + 2xᵀNu) dt`` subject to ``ẋ = Ax + Bu``; the optimal law is
+    ``u = -K x``.
+
+    Parameters
+    ----------
+    A : array_like, shape (n, n)
+        State matrix.
+    B : array_like, shape (n, m)
+        Input matrix (``m ≥ 1``).
+    Q : array_like, shape (n, n)
+        State weight, symmetric positive semidefinite.
+    R : array_like, shape (m, m)
+        Input weight, symmetric positive definite.
+    N : array_like, shape (n, m), optional
+        Cross weight; then the joint weight ``[[Q, N], [Nᵀ, R]]`` must be positive semidefinite.
+
+    Returns
+    -------
+    LQRResult
+        ``K`` (m, n), ``S`` (n, n), ``E`` (n,) plus ``riccati_residual``, ``method`` and
+        ``newton_steps``; ``K, S, E = lqr(...)`` unpacks it.
+
+    Raises
+    ------
+    ShapeError
+        An argument has the wrong shape (the message names it and both shapes).
+    ParameterError
+        An argument is not finite, ``Q`` (or the joint weight) is not symmetric positive
+        semidefinite, or ``R`` is not symmetric positive definite.
+    ControlDesignError
+        ``(A, B)`` is not stabilizable, ``(Q^{1/2}, A)`` is not detectable (with ``N``: the pair
+        ``((Q - N R⁻¹ Nᵀ)^{1/2}, A - B R⁻¹ Nᵀ)``), or the stable invariant subspace of the
+        Hamiltonian cannot be separated numerically. The message names the offending mode: its
+        eigenvalue and the index of the state that dominates its eigenvector.
+
+    Notes
+    -----
+    The PBH tests run on the modes with ``Re λ ≥ -1e-12·‖A‖₁`` only, in the Schur basis of ``A``
+    (cost ``O(n³)`` once plus ``O(n²)`` per tested mode):
+
+    * a mode is *uncontrollable* when its left eigenspace makes an angle below ``1e-8`` rad with
+      ``range(B)ᗮ`` (columns of ``B`` normalized first, so input units do not matter);
+    * a mode is *unobservable* when its right eigenspace makes an angle below ``1e-8`` rad with the
+      null space of ``Q`` (eigenvalues of ``Q`` below ``n·ε·‖Q‖₂`` count as zero), so that
+      ``Q = diag(1e-10, 1e2)`` (kilometres beside radians) still counts every state as weighted.
+
+    The CARE is solved through the ``n``-dimensional stable invariant subspace ``[U₁₁; U₂₁]`` of
+    the Hamiltonian ``[[A, -BR⁻¹Bᵀ], [-Q, -Aᵀ]]`` (with ``N``: ``A - BR⁻¹Nᵀ`` and ``Q - NR⁻¹Nᵀ``),
+    after a diagonal symplectic balancing by powers of two (as ``scipy.linalg.solve_continuous_are``
+    does): ``S = U₂₁ U₁₁⁻¹``. While the relative residual exceeds ``1e-13`` (at most twice), a
+    Newton–Kleinman step ``S ← S + Δ`` with ``(A - BK)ᵀΔ + Δ(A - BK) = -Res(S)`` refines it.
+
+    Examples
+    --------
+    >>> K, S, E = lqr([[0.0, 1.0], [0.0, 0.0]], [[0.0], [1.0]], np.eye(2), [[1.0]])
+    >>> np.round(K, 6)
+    array([[1.      , 1.732051]])
+    """
+    A_, B_, Q_, R_, N_ = _validate(A, B, Q, R, N)
+
+    # -- Cholesky of R: R = L Lᵀ; everything with R⁻¹ goes through L -------------------------
+    L = _cholesky(R_)
+    Bl = _dtrtrs(L, B_.T, lower=1)[0].T  # B L⁻ᵀ
+    if N_ is None:
+        At, Qt = A_, Q_
+    else:
+        Nl = _dtrtrs(L, N_.T, lower=1)[0].T  # N L⁻ᵀ
+        At = A_ - Bl @ Nl.T  # A - B R⁻¹ Nᵀ
+        Qt = Q_ - Nl @ Nl.T  # Q - N R⁻¹ Nᵀ ⪰ 0 by the joint check
+        Qt = 0.5 * (Qt + Qt.T)
+
+    # -- stabilizability and detectability (PBH on the modes with Re λ ≥ 0) --------------------
+    _check_pbh(At, B_, Qt, cross=N_ is not None)
+
+    # -- Hamiltonian Schur solve ---------------------------------------------------------------
+    G = Bl @ Bl.T
+    S = _care_hamiltonian_schur(At, G, Qt)
+
+    # -- residual and Newton–Kleinman refinement -------------------------------------------------
+    K = _gain(L, Bl, S, None if N_ is None else Nl)
+    res, rel = _residual(A_, B_, Q_, S, N_, K)
+    steps = 0
+    while rel > _RESIDUAL_TARGET and steps < _MAX_NEWTON:
+        S_new = _newton_kleinman_step(A_ - B_ @ K, S, res)
+        if S_new is None:
+            break
+        K_new = _gain(L, Bl, S_new, None if N_ is None else Nl)
+        res_new, rel_new = _residual(A_, B_, Q_, S_new, N_, K_new)
+        steps += 1
+        if not rel_new < rel:
+            break
+        S, K, res, rel = S_new, K_new, res_new, rel_new
+
+    E = np.linalg.eigvals(A_ - B_ @ K)
+    return LQRResult(K=K, S=S, E=E, riccati_residual=float(rel),
+                     method="schur+newton" if steps else "schur", newton_steps=steps)
+
+
+def riccati_residual(A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike, S: ArrayLike,
+                     N: ArrayLike | None = None) -> float:
+    """Relative residual of a candidate solution ``S`` of the CARE.
+
+    With ``K = R⁻¹(BᵀS + Nᵀ)`` and ``Res = AᵀS + SA - (SB + N) K + Q`` (``N = 0`` when omitted),
+
+        ρ = ‖Res‖_F / max(‖Q‖_F + ‖AᵀS‖_F + ‖SA‖_F + ‖(SB + N) K‖_F, tiny),
+
+    i.e. the residual relative to the sum of the sizes of the four terms that cancel in it
+    (``tiny`` is the smallest normal double, so ``ρ = 0`` for the trivial ``Q = 0, S = 0``).
+    A backward-stable solver reaches ``ρ`` of a few ``ε`` on well-conditioned problems.
+
+    Parameters
+    ----------
+    A : array_like, shape (n, n)
+    B : array_like, shape (n, m)
+    Q : array_like, shape (n, n)
+    R : array_like, shape (m, m)
+        Must be nonsingular (it is not checked for definiteness here).
+    S : array_like, shape (n, n)
+        Candidate solution (its symmetric part is used).
+    N : array_like, shape (n, m), optional
+
+    Returns
+    -------
+    float
+        The relative residual ``ρ``.
+    """
+    A_ = check_square("A", as_matrix("A", A))
+    n = A_.shape[0]
+    B_ = as_matrix("B", B, (n, None))
+    m = B_.shape[1]
+    Q_ = as_matrix("Q", Q, (n, n))
+    R_ = as_matrix("R", R, (m, m))
+    S_ = as_matrix("S", S, (n, n))
+    N_ = None if N is None else as_matrix("N", N, (n, m))
+    S_ = 0.5 * (S_ + S_.T)
+    SBN = S_ @ B_ if N_ is None else S_ @ B_ + N_
+    try:
+        K = np.linalg.solve(R_, SBN.T)
+    except np.linalg.LinAlgError as exc:
+        raise ParameterError("`R` must be nonsingular; got a singular matrix.") from exc
+    return _residual(A_, B_, Q_, S_, N_, K)[1]
+
+
+def bryson(max_state: ArrayLike, max_control: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Bryson's rule: diagonal LQR weights from the largest acceptable state and input values.
+
+    ``Q = diag(1 / max_state²)`` and ``R = diag(1 / max_control²)``, so that each term of the cost
+    is 1 when its variable reaches its bound. Give each bound in the unit of its variable (SI units
+    and radians inside tether_ocp: metres, m/s, rad, rad/s, N, N·m).
+
+    Parameters
+    ----------
+    max_state : array_like, shape (n,)
+        Positive bound per state; ``inf`` means "do not weight" (a zero diagonal entry of ``Q``).
+    max_control : array_like, shape (m,)
+        Positive finite bound per input (``R`` must be positive definite, so no ``inf``).
+
+    Returns
+    -------
+    Q : ndarray, shape (n, n)
+    R : ndarray, shape (m, m)
+
+    Raises
+    ------
+    ParameterError
+        A bound is not positive, is NaN, is ``inf`` in ``max_control``, or is so small (large)
+        that its weight overflows (underflows, for ``max_control``); either array is empty or
+        not 1-D.
+
+    Examples
+    --------
+    >>> Q, R = bryson([0.1, np.inf], [2.0])
+    >>> np.diag(Q), np.diag(R)
+    (array([100.,   0.]), array([0.25]))
+    """
+    xs = _bounds_vector("max_state", max_state, allow_inf=True)
+    us = _bounds_vector("max_control", max_control, allow_inf=False)
+    with np.errstate(over="ignore", divide="ignore"):
+        q = 1.0 / xs**2
+        r = 1.0 / us**2
+    for name, w, x in (("max_state", q, xs), ("max_control", r, us)):
+        bad = np.flatnonzero(~np.isfinite(w))
+        if bad.size:
+            i = int(bad[0])
+            raise ParameterError(f"`{name}` entries must be large enough for 1/{name}² to be finite; "
+                                 f"got {x[i]:.6g} at index {i}.")
+    bad = np.flatnonzero(r == 0.0)
+    if bad.size:
+        i = int(bad[0])
+        raise ParameterError(f"`max_control` entries must be small enough for 1/max_control² to be "
+                             f"positive (`R` must be positive definite); got {us[i]:.6g} at index {i}.")
+    return np.diag(q), np.diag(r)
+
+
+# ------------------------------------------------------------------------------------------------
+# validation
+# ------------------------------------------------------------------------------------------------
+def _validate(A, B, Q, R, N):
+    """Shapes, finiteness and definiteness; return float arrays (symmetric parts of Q and R)."""
+    A_ = as_matrix("A", A)
+    check_square("A", A_)
+    n = A_.shape[0]
+    if n == 0:
+        raise ShapeError("`A` must have at least one state; got shape (0, 0).")
+    B_ = as_matrix("B", B, (n, None))
+    m = B_.shape[1]
+    if m == 0:
+        raise ShapeError(f"`B` must have at least one column (input); got shape {B_.shape}.")
+    Q_ = as_matrix("Q", Q, (n, n))
+    R_ = as_matrix("R", R, (m, m))
+    N_ = None if N is None else as_matrix("N", N, (n, m))
+    Q_ = check_symmetric_psd("Q", Q_)
+    R_ = check_symmetric_pd("R", R_)
+    if N_ is not None:
+        J = np.empty((n + m, n + m))
+        J[:n, :n] = Q_
+        J[:n, n:] = N_
+        J[n:, :n] = N_.T
+        J[n:, n:] = R_
+        try:
+            check_symmetric_psd("[[Q, N], [N^T, R]]", J)
+        except ParameterError as exc:
+            raise ParameterError(f"{exc} The cross weight `N` is too large for `Q` and `R`: "
+                                 "the cost xᵀQx + uᵀRu + 2xᵀNu must be nonnegative.") from None
+    return A_, B_, Q_, R_, N_
+
+
+def _cholesky(R: np.ndarray) -> np.ndarray:
+    """Lower Cholesky factor of a (validated) positive definite R."""
+    L, info = _dpotrf(R, lower=1, clean=1)
+    if info != 0:
+        raise ParameterError(f"`R` must be positive definite; its Cholesky factorization failed at "
+                             f"column {info - 1}.")
+    return L
+
+
+def _bounds_vector(name: str, a: ArrayLike, allow_inf: bool) -> np.ndarray:
+    try:
+        v = np.array(a, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ParameterError(f"`{name}` must be a real 1-D array; got {type(a).__name__}.") from exc
+    if v.ndim == 0:
+        v = v.reshape(1)
+    if v.ndim != 1 or v.size == 0:
+        raise ShapeError(f"`{name}` must be a non-empty 1-D array; got shape {v.shape}.")
+    bad = np.flatnonzero(np.isnan(v) | ~(v > 0.0) | (np.isinf(v) & (not allow_inf)))
+    if bad.size:
+        i = int(bad[0])
+        rule = "positive (inf = unweighted)" if allow_inf else "positive and finite"
+        raise ParameterError(f"`{name}` entries must be {rule}; got {v[i]:.6g} at index {i}.")
+    return v
+
+
+@lru_cache(maxsize=64)
+def _gees_lwork(n: int) -> int:
+    """Optimal LAPACK dgees workspace for an n x n matrix (the wrapper's default 3n is slow)."""
+    work = _dgees(_select_none, np.zeros((max(n, 1), max(n, 1))), compute_v=1, sort_t=0, lwork=-1)[5]
+    return max(int(work[0]), 3 * n, 1)
+
+
+def _select_none(re: float, im: float) -> bool:
+    return False
+
+
+def _check_pbh(A: np.ndarray, B: np.ndarray, Q: np.ndarray, cross: bool) -> None:
+    """Raise ControlDesignError unless (A, B) is stabilizable and (Q^{1/2}, A) detectable.
+
+    Only modes with Re λ ≥ -tol are tested, in the Schur basis A = Z T Zᵀ ordered so that these
+    k modes come first: T = [[T11, T12], [0, T22]]. Right eigenvectors of A for λ(T11) are Z1 y with
+    (T11 - λ) y = 0; left ones are (Z1ᵀ - X Z2ᵀ)ᵀ w with wᴴ(T11 - λ) = 0, where T11 X - X T22 = -T12.
+    """
+    n = A.shape[0]
+    norm_a = float(np.abs(A).sum(axis=0).max())
+    tol_re = _RE_TOL * max(norm_a, _TINY)
+    T, k, wr, wi, Z, _, info = _dgees(lambda re, im: re >= -tol_re, A, compute_v=1, sort_t=1,
+                                      lwork=_gees_lwork(n))
+    if info not in (0, n + 2):  # n + 2: rounding changed a selection flag; the ordering still holds
+        raise ControlDesignError(f"the Schur form of `A` could not be computed (LAPACK dgees info={info}).")
+    k = int(np.count_nonzero(wr >= -tol_re)) if info == n + 2 else int(k)
+    if k == 0:
+        return
+    T11, Z1 = T[:k, :k], Z[:, :k]
+    modes = [(j, complex(wr[j], wi[j])) for j in range(k) if wi[j] >= 0.0]
+    null_tol = 10.0 * n * _EPS * max(norm_a, _TINY)
+    pair = "(A - B R⁻¹ Nᵀ, B)" if cross else "(A, B)"
+
+    # -- stabilizability: left eigenspaces against range(B) -------------------------------------
+    if k < n:
+        X, scale, info = _dtrsyl(T11, T[k:, k:], -T[:k, k:], isgn=-1)
+        if info < 0:
+            raise ControlDesignError(f"the Sylvester solve for the unstable modes failed (info={info}).")
+        left_rows = Z1.T - (X / scale) @ Z[:, k:].T  # (k, n): left_rows @ A = T11 @ left_rows
+    else:
+        left_rows = Z1.T
+    col = np.sqrt(np.einsum("ij,ij->j", B, B))
+    Bh = B[:, col > 0.0] / col[col > 0.0]
+    for j, lam in modes:
+        u, s, vh = np.linalg.svd(T11 - lam * np.eye(k) if lam.imag else T11 - lam.real * np.eye(k))
+        g = max(1, int(np.count_nonzero(s <= null_tol)))
+        W, _ = np.linalg.qr(left_rows.T @ u[:, k - g:])  # left eigenspace of A, orthonormal (n, g)
+        angle = 0.0 if g > Bh.shape[1] else float(np.linalg.svd(W.conj().T @ Bh, compute_uv=False).min())
+        if angle <= _PBH_TOL:
+            v = Z1 @ vh[k - g].conj()
+            raise ControlDesignError(
+                f"{pair} must be stabilizable; mode λ = {_fmt(lam)} (Re λ ≥ 0 within {tol_re:.2g}; "
+                f"eigenvector dominated by state {_dominant(v)}) is uncontrollable: "
+                f"rank [A - λI, B] < {n} (its left eigenvector is within {angle:.2g} rad of being "
+                f"orthogonal to every column of `B`). Hint: actuate that mode or remove it from the model.")
+
+    # -- detectability: right eigenspaces against null(Q) --------------------------------------
+    lam_q, U_q = np.linalg.eigh(Q)
+    U_plus = U_q[:, lam_q > n * _EPS * max(float(lam_q[-1]), 0.0)]  # orthonormal basis of range(Q)
+    qname = "((Q - N R⁻¹ Nᵀ)^{1/2}, A - B R⁻¹ Nᵀ)" if cross else "(Q^{1/2}, A)"
+    for j, lam in modes:
+        u, s, vh = np.linalg.svd(T11 - lam * np.eye(k) if lam.imag else T11 - lam.real * np.eye(k))
+        g = max(1, int(np.count_nonzero(s <= null_tol)))
+        V = Z1 @ vh[k - g:].conj().T  # right eigenspace of A, orthonormal (n, g)
+        r = U_plus.shape[1]
+        angle = 0.0 if g > r else float(np.linalg.svd(U_plus.T @ V, compute_uv=False).min())
+        if angle <= _PBH_TOL:
+            raise ControlDesignError(
+                f"{qname} must be detectable; mode λ = {_fmt(lam)} (Re λ ≥ 0 within {tol_re:.2g}; "
+                f"eigenvector dominated by state {_dominant(V[:, 0])}) is unobservable from the "
+                f"state weight: rank [A - λI; Q^{{1/2}}] < {n} (its eigenvector is within {angle:.2g} rad "
+                f"of the null space of `Q`). Hint: give state {_dominant(V[:, 0])} a positive weight in `Q`.")
+
+
+def _fmt(lam: complex) -> str:
+    return f"{lam.real:.6g}{lam.imag:+.6g}j"
+
+
+def _dominant(v: np.ndarray) -> str:
+    a = np.abs(v)
+    i = int(np.argmax(a))
+    return f"{i} (|v[{i}]| = {a[i] / max(float(np.linalg.norm(a)), _TINY):.3f} of the unit eigenvector)"
+
+
+# ------------------------------------------------------------------------------------------------
+# numerics
+# ------------------------------------------------------------------------------------------------
+def _care_hamiltonian_schur(A: np.ndarray, G: np.ndarray, Q: np.ndarray) -> np.ndarray:
+    """Stabilizing solution of AᵀS + SA - SGS + Q = 0 from the ordered Schur form of H."""
+    n = A.shape[0]
+    H = np.empty((2 * n, 2 * n))
+    H[:n, :n] = A
+    H[:n, n:] = -G
+    H[n:, :n] = -Q
+    H[n:, n:] = -A.T
+    # symplectic balancing diag(D⁻¹, D) by powers of two (Benner 1997; as scipy does)
+    M = np.abs(H)
+    idx = np.arange(n)
+    M[idx, n + idx] += 1.0
+    M[n + idx, idx] += 1.0
+    np.fill_diagonal(M, 0.0)
+    sca = _dgebal(M, scale=1, permute=0)[3]
+    lg = np.log2(sca)
+    s = np.round(0.5 * (lg[n:] - lg[:n]))
+    d = None
+    if np.any(s):
+        d = np.exp2(s)  # D⁻¹: x̃ = D⁻¹ x
+        dd = np.concatenate([d, 1.0 / d])
+        H *= dd[:, None] / dd[None, :]
+    T, sdim, wr, wi, Z, _, info = _dgees(_select_lhp, H, compute_v=1, sort_t=1, lwork=_gees_lwork(2 * n),
+                                         overwrite_a=1)
+    if info not in (0, 2 * n + 2) or sdim != n:
+        near = int(np.argmin(np.abs(wr)))
+        raise ControlDesignError(
+            f"the Hamiltonian matrix has {int(np.count_nonzero(wr < 0))} eigenvalues with negative real "
+            f"part instead of {n} (closest to the imaginary axis: {_fmt(complex(wr[near], wi[near]))}); the "
+            "problem is numerically on the boundary of stabilizability or detectability.")
+    U11, U21 = Z[:n, :n], Z[n:, :n]
+    _, _, X, info = _dgesv(U11.T, U21.T)  # X = U11⁻ᵀ U21ᵀ = Sᵀ
+    if info != 0:
+        raise ControlDesignError("the stable invariant subspace of the Hamiltonian is not a graph "
+                                 "(U11 is singular); the problem is numerically ill-posed.")
+    S = 0.5 * (X + X.T)
+    if d is not None:
+        S *= d[:, None] * d[None, :]
+    return S
+
+
+def _select_lhp(re: float, im: float) -> bool:
+    return re < 0.0
+
+
+def _gain(L: np.ndarray, Bl: np.ndarray, S: np.ndarray, Nl: np.ndarray | None) -> np.ndarray:
+    """K = R⁻¹(BᵀS + Nᵀ) = L⁻ᵀ(BlᵀS + Nlᵀ) with R = L Lᵀ, Bl = B L⁻ᵀ, Nl = N L⁻ᵀ."""
+    M = Bl.T @ S if Nl is None else Bl.T @ S + Nl.T
+    return _dtrtrs(L, M, lower=1, trans=1)[0]
+
+
+def _residual(A, B, Q, S, N, K) -> tuple[np.ndarray, float]:
+    """CARE residual matrix and its relative size (definition in :func:`riccati_residual`)."""
+    AtS = A.T @ S
+    SBN = S @ B if N is None else S @ B + N
+    quad = SBN @ K
+    res = AtS + AtS.T - quad + Q
+    res = 0.5 * (res + res.T)
+    denom = np.linalg.norm(Q) + 2.0 * np.linalg.norm(AtS) + np.linalg.norm(quad)
+    return res, float(np.linalg.norm(res) / max(denom, _TINY))
+
+
+def _newton_kleinman_step(Ac: np.ndarray, S: np.ndarray, res: np.ndarray) -> np.ndarray | None:
+    """S + Δ with Acᵀ Δ + Δ Ac = -res (Bartels–Stewart); None when the solve fails."""
+    n = Ac.shape[0]
+    T, _, _, _, U, _, info = _dgees(_select_none, Ac, compute_v=1, sort_t=0, lwork=_gees_lwork(n))
+    if info != 0:
+        return None
+    C = U.T @ res @ U
+    Y, scale, info = _dtrsyl(T, T, -C, trana="T", tranb="N", isgn=1)
+    if info < 0 or not scale > 0.0:
+        return None
+    D = U @ (Y / scale) @ U.T
+    return S + 0.5 * (D + D.T)

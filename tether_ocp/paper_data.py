@@ -1,0 +1,50 @@
+"""Published values of No & Cochran (JGCD 1994), transcribed from the OCR'd text in shared/paper/.
+
+Table 2 (system matrix and eigenvalues, n = 1, Table 1 data, equatorial circular orbit of
+6578 km): the matrix is printed to three decimals, with eps in km and the segment velocities in
+km/s (row 1: phi_dot = -v2/L with 1/L = 0.01 per km), in the paper's state order
+(phi theta eps Phi Theta Psi v1 v2 v3 p q r). Eleven eigenvalues are printed; the twelfth (a real
+root of the lateral motion, by the count of lateral states) is missing from the OCR'd text.
+
+The equilibrium is given in the maneuver section: x = -24.55 km, y = 0, z = -98.73 km in the
+local-vertical frame.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["TABLE2_A", "TABLE2_EIGENVALUES", "PAPER_EQUILIBRIUM_KM", "TABLE2_PRINTED_DECIMALS", "TABLE2_TYPOS"]
+
+TABLE2_PRINTED_DECIMALS = 3
+
+TABLE2_A = np.array([
+    [0, 0, 0, 0, 0, 0, 0, -0.01, 0, 0, 0, 0],
+    [0, 0, 0, 0, 0, 0, 0.01, 0, 0, 0, 0, 0],
+    [0, 0, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0],
+    [0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 0, -0.004],
+    [0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 0],
+    [0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1],
+    [0, -0.001, 0, 0, 0, 0, 0, 0, -0.002, 0, 0, 0],
+    [0.001, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0],
+    [0, 0, 0, 0, 0, 0, 0.002, 0, 0, 0, 0, 0],
+    [0, 0, 0, 0, 0, 0.063, 0, -0.008, 0, -0.125, 0, -0.126],
+    [0, 0, 0, 0, -0.01, 0, 0, 0, 0.001, 0, -0.025, 0],
+    [0, 0, 0, 0, 0, -0.019, 0, 0.002, 0, -0.23, 0, -0.157],
+], dtype=float)
+
+#: Entries whose printed value is very likely an OCR or typesetting slip: (row, col) -> (printed, probable).
+#: Row 12 (r_dot), column 10 (p): N_p/N_r = C_np/C_nr = 0.2/1.4 gives -0.157 * 0.143 = -0.022, not -0.23.
+TABLE2_TYPOS = {(11, 9): (-0.23, -0.023)}
+
+#: Printed eigenvalues (1/s), one per conjugate pair (im >= 0), in the printed order.
+TABLE2_EIGENVALUES = np.array([
+    -4.1369e-2 + 0.1325j,
+    -6.9354e-6 + 2.3943e-3j,
+    -1.2707e-2 + 9.9989e-2j,
+    -9.4963e-5 + 1.5729e-2j,
+    1.6366e-5 + 0j,
+    7.4226e-5 + 2.8655e-3j,
+])
+
+PAPER_EQUILIBRIUM_KM = {"x_km": -24.55, "y_km": 0.0, "z_km": -98.73}

@@ -1,0 +1,126 @@
+"""Figures from results: time histories and eigenvalue maps. The only module importing matplotlib.
+
+In: numpy arrays already in the units to show (studies convert SI to the paper's units first) and
+labels. Out: matplotlib ``Figure`` objects (the Agg backend; no screen needed); :func:`png_bytes`
+renders one to PNG bytes with deterministic metadata for :mod:`tether_ocp.studies` to write.
+"""
+
+from __future__ import annotations
+
+import io
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+__all__ = ["Curve", "Panel", "time_histories", "eigenvalue_map", "png_bytes", "bar_chart"]
+
+COLORS = ("C0", "C3", "C2", "C1", "C4", "C5", "C6", "C7")
+
+
+@dataclass(frozen=True)
+class Curve:
+    """One line: x values, y values, legend label, and a matplotlib line style."""
+
+    x: np.ndarray
+    y: np.ndarray
+    label: str
+    style: str = "-"
+    color: str | None = None
+
+
+@dataclass(frozen=True)
+class Panel:
+    """One axes of a figure: its curves, y label (with units) and an optional title."""
+
+    curves: Sequence[Curve]
+    ylabel: str
+    title: str = ""
+    extra: dict = field(default_factory=dict)
+
+
+def time_histories(panels: Sequence[Panel], title: str, xlabel: str = "time (orbits)", ncols: int = 1, width: float = 8.0) -> plt.Figure:
+    """A column (or grid) of time-history panels sharing the x axis."""
+    nrows = int(np.ceil(len(panels) / ncols))
+    fig, axes = plt.subplots(nrows, ncols, figsize=(width, 2.3 * nrows + 0.8), sharex=True, squeeze=False)
+    for ax, panel in zip(axes.flat, panels):
+        for k, c in enumerate(panel.curves):
+            ax.plot(c.x, c.y, c.style, color=c.color or COLORS[k % len(COLORS)], label=c.label, lw=1.2)
+        ax.set_ylabel(panel.ylabel)
+        if panel.title:
+            ax.set_title(panel.title, fontsize=10)
+        ax.grid(alpha=0.3)
+        if len(panel.curves) > 1:
+            ax.legend(fontsize=8, loc="best")
+    for ax in axes.flat[len(panels):]:
+        ax.set_visible(False)
+    for ax in axes[-1]:
+        ax.set_xlabel(xlabel)
+    fig.suptitle(title, fontsize=11)
+    fig.tight_layout()
+    return fig
+
+
+def eigenvalue_map(sets: Sequence[tuple[str, np.ndarray, str]], title: str, labels: dict | None = None) -> plt.Figure:
+    """Eigenvalues in the complex plane, two panels: all (symlog real axis) and the slow tether modes.
+
+    `sets` is a list of (legend label, eigenvalues, marker).
+    """
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.6))
+    for k, (name, ev, marker) in enumerate(sets):
+        ev = np.asarray(ev, dtype=complex)
+        for ax in axes:
+            ax.scatter(ev.real, ev.imag, marker=marker, s=60 if marker in "x+" else 40, label=name,
+                       facecolors="none" if marker in "os^D" else None, edgecolors=COLORS[k] if marker in "os^D" else None,
+                       color=COLORS[k] if marker not in "os^D" else None)
+    axes[0].set_xscale("symlog", linthresh=1e-4)
+    axes[0].set_title("all modes (real axis symlog, linear below 1e-4 1/s)", fontsize=10)
+    slow = np.concatenate([np.asarray(ev)[np.abs(np.asarray(ev)) < 0.03] for _, ev, _ in sets])
+    if slow.size:
+        pad_r = max(1e-5, 1.3 * np.max(np.abs(slow.real)))
+        axes[1].set_xlim(-pad_r, pad_r)
+        axes[1].set_ylim(-0.002, 1.15 * np.max(np.abs(slow.imag)) + 1e-4)
+    axes[1].set_title("tether modes (|lambda| < 0.03 1/s)", fontsize=10)
+    if labels:
+        for (re, im), text in labels.items():
+            axes[1].annotate(text, (re, im), textcoords="offset points", xytext=(6, 4), fontsize=7)
+    for ax in axes:
+        ax.axvline(0.0, color="k", lw=0.6)
+        ax.set_xlabel("Re(lambda) (1/s)")
+        ax.set_ylabel("Im(lambda) (rad/s)")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    fig.suptitle(title, fontsize=11)
+    fig.tight_layout()
+    return fig
+
+
+def bar_chart(categories: Sequence[str], series: dict[str, Sequence[float]], ylabel: str, title: str, log: bool = False) -> plt.Figure:
+    """Grouped bars: one group per category, one bar per series."""
+    fig, ax = plt.subplots(figsize=(max(6.0, 0.6 * len(categories) * max(1, len(series))), 4.2))
+    x = np.arange(len(categories))
+    w = 0.8 / max(1, len(series))
+    for k, (name, vals) in enumerate(series.items()):
+        ax.bar(x + (k - (len(series) - 1) / 2) * w, vals, w, label=name, color=COLORS[k % len(COLORS)])
+    ax.set_xticks(x, categories, rotation=30, ha="right", fontsize=8)
+    ax.set_ylabel(ylabel)
+    if log:
+        ax.set_yscale("log")
+    ax.set_title(title, fontsize=11)
+    ax.grid(alpha=0.3, axis="y")
+    if len(series) > 1:
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def png_bytes(fig: plt.Figure, dpi: int = 130) -> bytes:
+    """Render `fig` to PNG bytes (no timestamp metadata) and close it."""
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi, metadata={"Software": None})
+    plt.close(fig)
+    return buf.getvalue()
