@@ -32,6 +32,7 @@ immaterial for a spherical Earth with an axisymmetric atmosphere).
 
 from __future__ import annotations
 
+import math
 from typing import Literal
 
 import numpy as np
@@ -64,6 +65,26 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
 
 
+def _dot(a, b) -> float:
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def _add(a, b) -> tuple:
+    return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
+
+
+def _sub(a, b) -> tuple:
+    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
+
+
+def _scale(c, a) -> tuple:
+    return (c * a[0], c * a[1], c * a[2])
+
+
+def _crs(a, b) -> tuple:
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
 def _axis_quat(axis: int, angle) -> np.ndarray:
     """Quaternion of an active rotation by `angle` about coordinate axis `axis` (0, 1, 2)."""
     q = [np.cos(angle / 2) + 0 * angle, 0 * angle, 0 * angle, 0 * angle]
@@ -86,6 +107,26 @@ def quat_to_dcm(q: np.ndarray) -> np.ndarray:
 # LV axes at u = 0, i = 0 are (x, y, z)_LV = (Y, Z, X)_inertial: a cyclic permutation, i.e. a
 # rotation by 120 degrees about (1, 1, 1)/sqrt(3).
 _Q_LV0 = np.array([0.5, 0.5, 0.5, 0.5])
+
+
+def _fast_density(atmosphere, n: int):
+    """``atmosphere.density`` of n altitudes, evaluated through CasADi's buffer API (~5 us a call)."""
+    import casadi as ca
+
+    h = ca.MX.sym("h", n)
+    fun = ca.Function("density", [h], [atmosphere.density(h)])
+    buf, trigger = fun.buffer()
+    h_buf, out = np.zeros(n), np.zeros(n)
+    buf.set_arg(0, memoryview(h_buf))
+    buf.set_res(0, memoryview(out))
+
+    def density(altitude: np.ndarray) -> np.ndarray:
+        h_buf[:] = altitude
+        trigger()
+        return out.copy()
+
+    density.keep_alive = (fun, buf, h_buf, out)
+    return density
 
 
 class CartesianReference:
@@ -146,6 +187,8 @@ class CartesianReference:
         self.R0 = orb.radius
         self.mean_motion = np.sqrt(orb.mu / orb.radius**3)
         self.inertia = np.array([params.vehicle.Ixx, params.vehicle.Iyy, params.vehicle.Izz])
+        self._density = _fast_density(params.atmosphere, n_segments)
+        self._sigma_list, self._mass_list = sigma.tolist(), masses.tolist()  # Python floats for `rhs`
         # Tether cross-flow drag (lumped on the nodes) exists only when the tether has mass.
         self.drag_length = np.zeros(n_segments)
         if n_segments > 1:
@@ -161,8 +204,15 @@ class CartesianReference:
         return _quat_mul(_axis_quat(0, self.params.orbit.inclination + 0 * u), q)
 
     def lv_to_inertial(self, t) -> np.ndarray:
-        """C_il(t), shape (3, 3): inertial components of a vector given in LV components."""
-        return quat_to_dcm(self._lv_quat(t))
+        """C_il(t), shape (3, 3): inertial components of a vector given in LV components.
+
+        Columns: x_LV (flight direction), y_LV (orbit normal), z_LV (radial); equal to the
+        rotation of the quaternion ``_lv_quat(t)`` (written out for speed; a test checks).
+        """
+        u = self.params.orbit.arg_latitude0 + self.mean_motion * t
+        i = self.params.orbit.inclination
+        cu, su, ci, si = np.cos(u), np.sin(u), np.cos(i), np.sin(i)
+        return np.array([[-su, 0.0 * cu, cu], [ci * cu, -si + 0.0 * cu, ci * su], [si * cu, ci + 0.0 * cu, si * su]])
 
     def satellite_state(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Inertial position, velocity and acceleration of P at time `t`."""
@@ -227,115 +277,141 @@ class CartesianReference:
         pqr = y[6 * n + 4 :] - C_bl @ Omega
         return {"positions": rho.T, "velocities": v_lv.T, "C_bl": C_bl, "pqr": pqr}
 
-    # ------------------------------------------------------------ forces
-    def _air_velocity(self, R: np.ndarray) -> np.ndarray:
-        """Inertial air velocity at inertial positions `R` (..., 3): zero, or w_E Z x R."""
-        if not self.params.rotating_atmosphere:
-            return np.zeros_like(R)
-        return _cross(np.array([0.0, 0.0, self.params.orbit.earth_rotation_rate]), R)
-
-    def _vehicle_loads(self, R1, V_air, density, C_ib, C_il, omega, u) -> tuple[np.ndarray, np.ndarray]:
-        """Inertial force (N) and body torque (N m) on the vehicle, besides point-mass gravity and tether.
-
-        `R1` inertial position from the Earth's centre, `V_air` air-relative inertial velocity.
-        """
+    # ------------------------------------------------------------ right-hand side
+    # Written on Python floats, 3-vectors as tuples: for a handful of masses this is ~10x faster
+    # than numpy's per-call overhead, and the one-orbit runs call it ~10^5 times.
+    def rhs(self, t: float, y: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """dy/dt at time `t` (s) for state `y` (6n + 7) and constant control `u` (3 or 6)."""
+        n, mu, R0, nm = self.n, self.mu, self.R0, self.mean_motion
         p = self.params
-        I = self.inertia
+        y = np.asarray(y, dtype=float).tolist()
+        u = np.asarray(u, dtype=float).ravel().tolist()
+        if len(u) != self.nu:
+            raise ValueError(f"`u` must have length {self.nu} for control={self.control!r}; got {len(u)}.")
+        pos = [tuple(y[3 * j : 3 * j + 3]) for j in range(n)]
+        vel = [tuple(y[3 * n + 3 * j : 3 * n + 3 * j + 3]) for j in range(n)]
+        q = y[6 * n : 6 * n + 4]
+        omega = tuple(y[6 * n + 4 : 6 * n + 7])
+
+        # P on its circular orbit; LV axes x (flight direction), y (orbit normal), z (radial).
+        arg = p.orbit.arg_latitude0 + nm * t
+        cu, su = math.cos(arg), math.sin(arg)
+        ci, si = math.cos(p.orbit.inclination), math.sin(p.orbit.inclination)
+        z_lv = (cu, ci * su, si * su)
+        y_lv = (0.0, -si, ci)
+        P = _scale(R0, z_lv)
+        Pdot = _scale(nm * R0, (-su, ci * cu, si * cu))
+        g_P = _scale(-mu / R0**2, z_lv)  # P's acceleration = gravity at P
+        if self.origin == "satellite":
+            R = [_add(r, P) for r in pos]
+            V = [_add(v, Pdot) for v in vel]
+            top, frame_acc = (0.0, 0.0, 0.0), g_P
+        else:
+            R, V, top, frame_acc = pos, vel, P, (0.0, 0.0, 0.0)
+
+        # Point-mass gravity on every mass.
+        acc = []
+        for Rj in R:
+            r2 = _dot(Rj, Rj)
+            acc.append(_sub(_scale(-mu / (r2 * math.sqrt(r2)), Rj), frame_acc))
+        force = [[0.0, 0.0, 0.0] for _ in range(n)]
+
+        # Segment tensions: segment j joins m_j to m_{j+1}; m_{n+1} = P (prescribed motion).
+        e3 = []  # unit vectors from m_{j+1} to m_j
+        for j in range(n):
+            d = _sub(pos[j + 1] if j + 1 < n else top, pos[j])
+            L = math.sqrt(_dot(d, d))
+            e3.append(_scale(-1.0 / L, d))
+            T = p.tether.EA * max(L - self._sigma_list[j], 0.0) / self._sigma_list[j]
+            for k in range(3):
+                force[j][k] += T * d[k] / L
+                if j + 1 < n:
+                    force[j + 1][k] -= T * d[k] / L
+
+        # Air-relative velocities and densities.
+        if p.aerodynamics:
+            wE = p.orbit.earth_rotation_rate if p.rotating_atmosphere else 0.0
+            V_air = [(Vj[0] + wE * Rj[1], Vj[1] - wE * Rj[0], Vj[2]) for Rj, Vj in zip(R, V)]
+            density = self._density(np.array([math.sqrt(_dot(Rj, Rj)) for Rj in R]) - p.orbit.earth_radius).tolist()
+
+        # Cross-flow drag of the lumped tether on the nodes: -1/2 rho C_D d l |V_n| V_n.
+        if n > 1 and p.aerodynamics:
+            tp = p.tether
+            for j in range(n):
+                ell = float(self.drag_length[j])
+                if ell == 0.0:
+                    continue
+                tang = e3[0] if j == 0 else _add(e3[j - 1], e3[j])
+                tang = _scale(1.0 / math.sqrt(_dot(tang, tang)), tang)
+                Vn = _sub(V_air[j], _scale(_dot(V_air[j], tang), tang))
+                c = 0.5 * density[j] * tp.drag_coefficient * tp.diameter * ell * math.sqrt(_dot(Vn, Vn))
+                for k in range(3):
+                    force[j][k] -= c * Vn[k]
+
+        # Vehicle: C_ib from the quaternion; body components by C_ib^T.
+        C = quat_to_dcm(q).tolist()
+        to_body = lambda v: (  # noqa: E731
+            C[0][0] * v[0] + C[1][0] * v[1] + C[2][0] * v[2],
+            C[0][1] * v[0] + C[1][1] * v[1] + C[2][1] * v[2],
+            C[0][2] * v[0] + C[1][2] * v[1] + C[2][2] * v[2],
+        )
+        Ix, Iy, Iz = self.inertia.tolist()
         # Second-order gravity gradient: F = -grad V2, M = 3 mu / r^5 r x (I r), body axes.
-        r_b = C_ib.T @ R1
-        s2 = r_b @ r_b
-        s5 = s2 * s2 * np.sqrt(s2)
-        Ir = I * r_b
-        force_b = -1.5 * self.mu / s5 * (I.sum() * r_b + 2.0 * Ir - 5.0 * (r_b @ Ir) / s2 * r_b)
-        moment_b = 3.0 * self.mu / s5 * _cross(r_b, Ir)
+        rb = to_body(R[0])
+        s2 = _dot(rb, rb)
+        s5 = s2 * s2 * math.sqrt(s2)
+        Ir = (Ix * rb[0], Iy * rb[1], Iz * rb[2])
+        k5 = 5.0 * _dot(rb, Ir) / s2
+        F_b = _scale(-1.5 * mu / s5, tuple((Ix + Iy + Iz - k5) * rb[k] + 2.0 * Ir[k] for k in range(3)))
+        M_b = _scale(3.0 * mu / s5, _crs(rb, Ir))
         if p.aerodynamics:
             a, S, c, b = p.aero, p.vehicle.S, p.vehicle.c, p.vehicle.b
-            ub, vb, wb = C_ib.T @ V_air
-            V = np.sqrt(ub * ub + vb * vb + wb * wb)
-            alpha = np.arctan2(wb, ub)
-            beta = np.arcsin(vb / V)
-            qbar = 0.5 * density * V * V
-            ca_, sa, cb, sb = np.cos(alpha), np.sin(alpha), np.cos(beta), np.sin(beta)
-            i_w = np.array([ca_ * cb, sb, sa * cb])
-            j_w = np.array([-ca_ * sb, cb, -sa * sb])
-            k_w = np.array([-sa, 0.0, ca_])
-            # Body rates relative to the LV frame (the LV frame turns at n about its y axis).
-            pr, qr, rr = omega - (C_ib.T @ C_il[:, 1]) * self.mean_motion
+            ub, vb, wb = to_body(V_air[0])
+            Vm = math.sqrt(ub * ub + vb * vb + wb * wb)
+            alpha, beta = math.atan2(wb, ub), math.asin(vb / Vm)
+            qS = 0.5 * density[0] * Vm * Vm * S
+            ca_, sa, cb, sb = math.cos(alpha), math.sin(alpha), math.cos(beta), math.sin(beta)
+            # Body rates relative to the LV frame, which turns at n about y_LV.
+            yb = to_body(y_lv)
+            pr, qr, rr = (omega[k] - nm * yb[k] for k in range(3))
             Cx = -a.CD
             Cy = a.Cy_beta * beta + a.Cy_p * pr + a.Cy_r * rr
             Cz = a.Cz_alpha * alpha + a.Cz_q * qr
-            Cl = a.Cl_beta * beta + a.Cl_p * pr + a.Cl_r * rr
-            Cm = a.Cm_alpha * alpha + a.Cm_q * qr
-            Cn = a.Cn_beta * beta + a.Cn_p * pr + a.Cn_r * rr
-            moment = np.array([Cl * b / 2, Cm * c / 2, Cn * b / 2])
+            Cl = (a.Cl_beta * beta + a.Cl_p * pr + a.Cl_r * rr) * b / 2
+            Cm = (a.Cm_alpha * alpha + a.Cm_q * qr) * c / 2
+            Cn = (a.Cn_beta * beta + a.Cn_p * pr + a.Cn_r * rr) * b / 2
             if self.control == "aero":
                 de, dr, da = u
-                Cy = Cy + a.Cy_delta_r * dr
-                Cz = Cz + a.Cz_delta_e * de
-                moment = moment + np.array([b * a.Cl_delta_a * da, c * a.Cm_delta_e * de, b * a.Cn_delta_r * dr])
-            force_b = force_b + qbar * S * (Cx * i_w + Cy * j_w + Cz * k_w)
-            moment_b = moment_b + qbar * S * moment
+                Cy += a.Cy_delta_r * dr
+                Cz += a.Cz_delta_e * de
+                Cl += b * a.Cl_delta_a * da
+                Cm += c * a.Cm_delta_e * de
+                Cn += b * a.Cn_delta_r * dr
+            # Wind axes in body components: i_w, j_w, k_w.
+            F_b = _add(
+                F_b,
+                _scale(qS, (Cx * ca_ * cb - Cy * ca_ * sb - Cz * sa, Cx * sb + Cy * cb, Cx * sa * cb - Cy * sa * sb + Cz * ca_)),
+            )
+            M_b = _add(M_b, _scale(qS, (Cl, Cm, Cn)))
         if self.control == "thrust":
-            force_b = force_b + u[:3]
-            moment_b = moment_b + u[3:]
-        return C_ib @ force_b, moment_b
+            F_b = _add(F_b, tuple(u[:3]))
+            M_b = _add(M_b, tuple(u[3:]))
+        F_i = (
+            C[0][0] * F_b[0] + C[0][1] * F_b[1] + C[0][2] * F_b[2],
+            C[1][0] * F_b[0] + C[1][1] * F_b[1] + C[1][2] * F_b[2],
+            C[2][0] * F_b[0] + C[2][1] * F_b[1] + C[2][2] * F_b[2],
+        )
+        for k in range(3):
+            force[0][k] += F_i[k]
 
-    # ------------------------------------------------------------ right-hand side
-    def rhs(self, t: float, y: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """dy/dt at time `t` (s) for state `y` (6n + 7) and constant control `u` (3 or 6)."""
-        n, mu = self.n, self.mu
-        y = np.asarray(y, dtype=float)
-        u = np.asarray(u, dtype=float).ravel()
-        if u.shape != (self.nu,):
-            raise ValueError(f"`u` must have shape ({self.nu},) for control={self.control!r}; got {u.shape}.")
-        pos = y[: 3 * n].reshape(n, 3)
-        vel = y[3 * n : 6 * n].reshape(n, 3)
-        q = y[6 * n : 6 * n + 4]
-        omega = y[6 * n + 4 :]
-        C_il = self.lv_to_inertial(t)
-        P, Pdot, Pddot = C_il[:, 2] * self.R0, C_il[:, 0] * (self.mean_motion * self.R0), -C_il[:, 2] * (mu / self.R0**2)
-        if self.origin == "satellite":
-            R, V = pos + P, vel + Pdot
-            top = np.zeros(3)  # P in the state's coordinates
-            frame_acc = Pddot
-        else:
-            R, V = pos, vel
-            top = P
-            frame_acc = np.zeros(3)
-        # Point-mass gravity (minus P's own acceleration when positions are measured from P).
-        r = np.sqrt(np.sum(R * R, axis=1))
-        acc = -mu * R / (r * r * r)[:, None] - frame_acc
-        # Segment tensions: segment j joins m_j to m_{j+1}; m_{n+1} = P (prescribed motion).
-        d = np.vstack([pos[1:], top]) - pos
-        L = np.sqrt(np.sum(d * d, axis=1))
-        T = self.params.tether.EA * np.maximum(L - self.sigma, 0.0) / self.sigma
-        f = (T / L)[:, None] * d
-        force = f.copy()
-        force[1:] -= f[:-1]
-        if self.params.aerodynamics:
-            density = np.atleast_1d(self.params.atmosphere.density(r - self.params.orbit.earth_radius))
-            V_air = V - self._air_velocity(R)
-        else:
-            density, V_air = np.zeros(n), V
-        # Tether cross-flow drag on the nodes (lumped tether only).
-        if n > 1 and self.params.aerodynamics:
-            tp = self.params.tether
-            e3 = -d / L[:, None]  # unit vectors from m_{j+1} to m_j
-            tang = e3.copy()
-            tang[1:] = e3[:-1] + e3[1:]
-            tang /= np.sqrt(np.sum(tang * tang, axis=1))[:, None]
-            Vn = V_air - np.sum(V_air * tang, axis=1)[:, None] * tang
-            coef = 0.5 * density * tp.drag_coefficient * tp.diameter * self.drag_length
-            force -= (coef * np.sqrt(np.sum(Vn * Vn, axis=1)))[:, None] * Vn
-        # Vehicle: aerodynamics, controls, gravity gradient; attitude.
-        C_ib = quat_to_dcm(q)
-        F1, M_b = self._vehicle_loads(R[0], V_air[0], density[0], C_ib, C_il, omega, u)
-        force[0] += F1
-        acc = acc + force / self.masses[:, None]
-        I = self.inertia
-        omega_dot = (M_b - _cross(omega, I * omega)) / I
-        q_dot = 0.5 * _quat_mul(q, np.array([0.0, omega[0], omega[1], omega[2]]))
-        return np.concatenate([vel.ravel(), acc.ravel(), q_dot, omega_dot])
+        # Newton for the masses, Euler for the vehicle, quaternion kinematics q' = q (0, w) / 2.
+        out = [c for v in vel for c in v]
+        for j in range(n):
+            out.extend(acc[j][k] + force[j][k] / self._mass_list[j] for k in range(3))
+        out.extend(_quat_mul(q, (0.0,) + omega) * 0.5)
+        gyro = _crs(omega, (Ix * omega[0], Iy * omega[1], Iz * omega[2]))
+        out.extend(((M_b[0] - gyro[0]) / Ix, (M_b[1] - gyro[1]) / Iy, (M_b[2] - gyro[2]) / Iz))
+        return np.array(out)
 
     # ------------------------------------------------------------ integration
     def simulate(self, y0, u, t_eval, *, rtol: float = 1e-12):

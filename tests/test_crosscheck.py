@@ -130,6 +130,9 @@ ENVIRONMENTS = {
     "rotating air": {"rotating_atmosphere": True},
     "rotating air, inclined orbit": {"rotating_atmosphere": True, "inclination": math.radians(23.5), "arg_latitude0": 0.7},
     "aerodynamics off": {"aerodynamics": False},
+    # The second-order gravity-gradient force is ~1e-12 of the vehicle's acceleration with Table 1's
+    # inertias, invisible at 1e-9; with 1e9 kg m^2 it is ~1e-5 of it, so the check sees it.
+    "large inertia": {"vehicle": {"Ixx": 1.0e9, "Iyy": 2.0e9, "Izz": 2.5e9}},
 }
 
 
@@ -137,7 +140,8 @@ def _params(env: str) -> SystemParams:
     opts = dict(ENVIRONMENTS[env])
     orbit = {k: opts.pop(k) for k in ("inclination", "arg_latitude0") if k in opts}
     p = paper_1994()
-    return dataclasses.replace(p, orbit=dataclasses.replace(p.orbit, **orbit), **opts)
+    vehicle = dataclasses.replace(p.vehicle, **opts.pop("vehicle", {}))
+    return dataclasses.replace(p, orbit=dataclasses.replace(p.orbit, **orbit), vehicle=vehicle, **opts)
 
 
 @pytest.mark.parametrize("env", list(ENVIRONMENTS))
@@ -211,17 +215,109 @@ def _relative_deviations(pos_lead, pos_ref, C_lead, C_ref) -> dict[str, float]:
 ORBIT = paper_1994().orbit.period
 
 
-@pytest.mark.parametrize(
-    "n, control",
-    [
-        (1, "aero"),
-        (1, "thrust"),
-        pytest.param(3, "aero", marks=pytest.mark.slow),
-        pytest.param(3, "thrust", marks=pytest.mark.slow),
-    ],
-)
+@pytest.mark.parametrize("n, control", [(1, "aero"), (1, "thrust"), (3, "aero"), (3, "thrust")])
 def test_one_orbit_agrees_with_cartesian_reference(n: int, control: str) -> None:
     rel = _relative_deviations(*_trajectories(n, control, ORBIT))
     # 1e-6 of the excursion: both integrations run at rtol 1e-12, the model's on ~100 km LV numbers,
     # the reference's on inertial offsets from P of the same size.
     assert max(rel.values()) <= 1e-6, rel
+
+
+# ---------------------------------------------------------------- the reference checks itself
+# Agreement proves little if the reference's own maps are wrong in the same way; these checks use
+# only the physics spec (no model).
+def test_reference_state_maps_invert_and_match_the_lv_definitions() -> None:
+    params = dataclasses.replace(paper_1994(), orbit=dataclasses.replace(paper_1994().orbit, inclination=0.4, arg_latitude0=0.3))
+    n = 3
+    ref = CartesianReference(params, n, "aero", masses=[420.0, 30.0, 30.0], sigma=[3e4, 3e4, 4e4])
+    x = np.random.default_rng(7).standard_normal(6 * n + 6) * 0.2
+    x[2 : 3 * n : 3] = [500.0, 400.0, 300.0]
+    t = 1234.5
+    lv = ref.to_lv(ref.from_lv_state(x, t), t)
+    phi, theta, eps = x[0 : 3 * n : 3], x[1 : 3 * n : 3], x[2 : 3 * n : 3]
+    e3 = np.stack([-np.cos(phi) * np.sin(theta), -np.sin(phi), -np.cos(phi) * np.cos(theta)])
+    expected = np.cumsum(((ref.sigma + eps) * e3)[:, ::-1], axis=1)[:, ::-1]
+    np.testing.assert_allclose(lv["positions"], expected, rtol=0, atol=1e-8)  # m; roundoff of 1e5 m
+    np.testing.assert_allclose(lv["C_bl"], _C_bl(x[3 * n : 3 * n + 3]), rtol=0, atol=1e-14)
+    np.testing.assert_allclose(lv["pqr"], x[6 * n + 3 :], rtol=0, atol=1e-15)
+    # The closed-form LV axes equal the quaternion used by `from_lv_state`, and satisfy their definitions.
+    from reference_cartesian import quat_to_dcm
+
+    C = ref.lv_to_inertial(t)
+    np.testing.assert_allclose(C, quat_to_dcm(ref._lv_quat(t)), atol=1e-15)
+    P, Pdot, _ = ref.satellite_state(t)
+    np.testing.assert_allclose(C[:, 2], P / np.linalg.norm(P), atol=1e-15)
+    np.testing.assert_allclose(C[:, 0], Pdot / np.linalg.norm(Pdot), atol=1e-15)
+    np.testing.assert_allclose(C[:, 1], np.cross(C[:, 2], C[:, 0]), atol=1e-15)
+
+
+def test_reference_gravity_gradient_is_minus_grad_of_maccullagh_potential() -> None:
+    # A massless, slack-tethered vehicle in vacuum: its acceleration minus point-mass gravity is
+    # the gravity-gradient force over the mass; its angular acceleration (at rest) is M / I.
+    params = dataclasses.replace(paper_1994(), aerodynamics=False)
+    mass = 1e-20
+    ref = CartesianReference(params, 1, "thrust", masses=[mass], sigma=[1e9])
+    I, mu = ref.inertia, params.orbit.mu
+    rng = np.random.default_rng(3)
+    q = rng.standard_normal(4)
+    q /= np.linalg.norm(q)
+    R = np.array([6.4e6, 1.2e6, -0.9e6])
+    P, Pdot, Pddot = ref.satellite_state(0.0)
+    y = np.concatenate([R - P, -Pdot, q, np.zeros(3)])
+    ydot = ref.rhs(0.0, y, np.zeros(6))
+    from reference_cartesian import quat_to_dcm
+
+    C = quat_to_dcm(q)
+
+    def V2(r, C_ib):
+        rb = C_ib.T @ r
+        s = np.sqrt(rb @ rb)
+        return -mu / (2 * s**3) * (I.sum() - 3 * rb @ (I * rb) / s**2)
+
+    h = COMPLEX_STEP
+    grad = np.array([V2(R + 1j * h * e, C).imag / h for e in np.eye(3)])
+    skew = lambda a: np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])  # noqa: E731
+    dV_dangle = np.array([V2(R, C @ (np.eye(3) + 1j * h * skew(e))).imag / h for e in np.eye(3)])
+    point_mass = -mu * R / np.linalg.norm(R) ** 3 - Pddot
+    force = (ydot[3:6] - point_mass) * mass
+    np.testing.assert_allclose(force, -grad, rtol=1e-6)  # roundoff of the 9 m/s^2 subtracted: ~1e-15 / 1e-31 * 1e-20
+    np.testing.assert_allclose(ydot[10:13] * I, -dV_dangle, rtol=1e-12)
+
+
+def test_reference_conserves_jacobi_integral_without_air() -> None:
+    # No air: the forces are conservative and time-invariant in the frame turning with P about the
+    # orbit normal at n, and P is fixed in it, so E - n . H (inertial energy minus n times angular
+    # momentum about the orbit normal) is constant. Written relative to P to keep it well conditioned.
+    params = dataclasses.replace(paper_1994(), aerodynamics=False)
+    n = 3
+    masses, sigma = np.array([420.0, 30.0, 30.0]), np.full(3, 1e5 / 3)
+    ref = CartesianReference(params, n, "aero", masses=masses, sigma=sigma)
+    mu, R0, nm, I, EA = params.orbit.mu, params.orbit.radius, ref.mean_motion, ref.inertia, params.tether.EA
+    from reference_cartesian import quat_to_dcm
+
+    def jacobi(y, t):
+        lv = ref.to_lv(y, t)
+        rho, v = lv["positions"].T, lv["velocities"].T
+        dR2 = 2 * R0 * rho[:, 2] + np.sum(rho**2, axis=1)  # |R|^2 - R0^2
+        Rn = np.sqrt(R0**2 + dR2)
+        # -mu/|R| - n^2 |R x y_lv|^2 / 2, minus its value at P (stationary there)
+        U = mu * dR2 / ((Rn + R0) * Rn * R0) - 0.5 * nm**2 * (dR2 - rho[:, 1] ** 2)
+        stretch = np.maximum(np.linalg.norm(np.vstack([rho[1:], np.zeros(3)]) - rho, axis=1) - sigma, 0.0)
+        w = y[6 * n + 4 :]
+        rb = quat_to_dcm(y[6 * n : 6 * n + 4]).T @ (y[:3] + ref.satellite_state(t)[0])
+        s = np.linalg.norm(rb)
+        return (
+            np.sum(masses * (0.5 * np.sum(v**2, axis=1) + U))
+            + np.sum(0.5 * EA * stretch**2 / sigma)
+            + 0.5 * w @ (I * w)
+            - nm * w @ (I * lv["C_bl"][:, 1])
+            - mu / (2 * s**3) * (I.sum() - 3 * rb @ (I * rb) / s**2)
+        )
+
+    x0 = np.zeros(6 * n + 6)
+    x0[1 : 3 * n : 3], x0[2 : 3 * n : 3] = 0.1, 500.0
+    x0[3 * n], x0[3 * n + 3], x0[6 * n + 4 :] = 0.1, 3.0, [0.01, 0.02]
+    sol = ref.simulate(ref.from_lv_state(x0, 0.0), np.zeros(3), np.linspace(0.0, 1500.0, 4))
+    J = np.array([jacobi(sol.y[:, k], tk) for k, tk in enumerate(sol.t)])
+    # ~1e-14 seen; the energy terms are ~1e7 J and cancel first-order terms of ~1e9 J.
+    assert np.ptp(J) <= 1e-11 * np.abs(J).max(), J

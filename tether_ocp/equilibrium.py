@@ -20,7 +20,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Mapping
 
-import casadi as ca
 import numpy as np
 
 from .errors import ParameterError
@@ -56,6 +55,18 @@ class Equilibrium:
     message: str
     iterations: int
     held: dict = field(default_factory=dict)
+
+
+def _newton_step(J: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """Solve J d = r: LU when square and well-conditioned, else minimum-norm least squares."""
+    if J.shape[0] == J.shape[1]:
+        try:
+            d = np.linalg.solve(J, r)
+            if np.all(np.isfinite(d)):
+                return d
+        except np.linalg.LinAlgError:
+            pass
+    return np.linalg.lstsq(J, r, rcond=None)[0]
 
 
 def initial_guess(model: TetherModel) -> np.ndarray:
@@ -139,22 +150,25 @@ def find_equilibrium(
     for name, value in held.items():
         x_start[pos_names.index(name)] = value
 
-    free_idx = [i for i in range(npos) if pos_names[i] not in held]
-    nfree_x = len(free_idx)
-    nz = nfree_x + (model.nu if controls == "free" else 0)
-    z = ca.SX.sym("z", nz)
-    xs = ca.SX(ca.DM(x_start))
-    for k, i in enumerate(free_idx):
-        xs[i] = z[k]
-    us = z[nfree_x:] if controls == "free" else ca.DM(u_start)
-    g = model.f_t(xs, us, t)[npos:]
-    G = ca.Function("G", [z], [g, ca.jacobian(g, z)])
-    # scale the unknowns (m for stretches, rad for angles) and controls for a well-posed least-squares step
-    z_val = np.concatenate([x_start[free_idx], u_start if controls == "free" else []])
+    free_idx = np.array([i for i in range(npos) if pos_names[i] not in held], dtype=int)
+    nfree_x = free_idx.size
+    rows = slice(npos, model.nx)
+    jac = model.jacobians()
+
+    def unpack(zv):
+        xv = x_start.copy()
+        xv[free_idx] = zv[:nfree_x]
+        uv = zv[nfree_x:] if controls == "free" else u_start
+        return xv, uv
 
     def eval_g(zv):
-        r, J = G(zv)
-        return np.array(r).ravel(), np.array(J)
+        xv, uv = unpack(zv)
+        r = model.rhs(xv, uv, t)[rows]
+        A, B = jac(xv, uv, t)
+        A, B = np.array(A)[rows][:, free_idx], np.array(B)[rows]
+        return r, (np.hstack([A, B]) if controls == "free" else A)
+
+    z_val = np.concatenate([x_start[free_idx], u_start if controls == "free" else []])
 
     r, J = eval_g(z_val)
     norm = float(np.max(np.abs(r)))
@@ -164,7 +178,7 @@ def find_equilibrium(
             status = "singular"
             break
         col = np.maximum(np.linalg.norm(J, axis=0), 1e-300)
-        step = -np.linalg.lstsq(J / col, r, rcond=None)[0] / col
+        step = -_newton_step(J / col, r) / col
         lam, accepted = 1.0, False
         while lam > 1e-6:
             z_try = z_val + lam * step
@@ -181,9 +195,7 @@ def find_equilibrium(
         if norm <= tol:
             status = "converged"
             break
-    x_out = x_start.copy()
-    x_out[free_idx] = z_val[:nfree_x]
-    u_out = z_val[nfree_x:] if controls == "free" else u_start
+    x_out, u_out = unpack(z_val)
     full_res = float(np.max(np.abs(model.rhs(x_out, u_out, t))))
     success = status == "converged"
     msg = {

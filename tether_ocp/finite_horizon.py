@@ -71,7 +71,7 @@ __all__ = ["FiniteHorizonLQ", "finite_horizon_lq"]
 Reference = Union[None, ArrayLike, Callable[[float], ArrayLike]]
 Method = Literal["auto", "exact", "ode"]
 _METHODS = ("auto", "exact", "ode")
-_RTOL = 1e-11  # Radau tolerance of the "ode" method and of the callable-z_r co-state integration
+_RTOL = 1e-10  # Radau tolerance of the "ode" method and of the callable-z_r co-state integration
 _DEFAULT_INTERVALS = 200  # default grid: horizon / 200
 
 
@@ -123,7 +123,7 @@ class FiniteHorizonLQ:
     t_f: float
     z_r: np.ndarray | Callable[[float], ArrayLike] | None
     _dense: Callable[[float], tuple[np.ndarray, np.ndarray, float]] = field(repr=False, compare=False)
-    _step: Callable[[float, float, np.ndarray], np.ndarray] | None = field(repr=False, compare=False)
+    _trajectory: Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]] | None = field(repr=False, compare=False)
 
     # -- dense evaluation
     def _times(self, t: ArrayLike) -> np.ndarray:
@@ -187,38 +187,38 @@ class FiniteHorizonLQ:
         -----
         The exact method with constant ``z_r`` steps the exact closed-loop transition
         ``[I + W Δ(t_b)]⁻¹ E`` between output times; otherwise Radau integrates the closed loop
-        (relative tolerance 1e-11).
+        (relative tolerance 1e-10).
         """
         n = self.A.shape[0]
         x0 = _vector("x0", x0, n)
         ts = self.t if t is None else self._times(np.atleast_1d(t))
         if ts.ndim != 1 or np.any(np.diff(ts) < 0):
             raise ParameterError(f"`t` must be a 1-D ascending array of times; got shape {ts.shape}.")
-        if self._step is not None:
-            xs, x, t_prev = [], x0, self.t0
-            for ti in ts:
-                x = self._step(t_prev, float(ti), x) if ti > t_prev else x
-                xs.append(x)
-                t_prev = float(ti)
-            xs = np.array(xs)
-        else:
-            def rhs(ti, x):
-                S, s, _ = self._dense(min(max(ti, self.t0), self.t_f))
-                return self.A @ x - _g(self) @ (S @ x - s)
+        if self._trajectory is not None:
+            return self._trajectory(ts, x0)
+        G = self.B @ np.linalg.solve(self.R, self.B.T)
 
-            def jac(ti, x):
-                return self.A - _g(self) @ self._dense(min(max(ti, self.t0), self.t_f))[0]
+        def dense(ti: float):
+            return self._dense(min(max(ti, self.t0), self.t_f))
 
+        def rhs(ti, x):
+            S, s, _ = dense(ti)
+            return self.A @ x - G @ (S @ x - s)
+
+        def jac(ti, x):
+            return self.A - G @ dense(ti)[0]
+
+        xs = np.repeat(x0[None], len(ts), 0)
+        if ts[-1] > self.t0:
             scale = max(1.0, float(np.max(np.abs(x0))), float(np.max(np.abs(self.z_f))))
             sol = solve_ivp(rhs, (self.t0, float(ts[-1])), x0, method="Radau", t_eval=ts, jac=jac,
-                            rtol=_RTOL, atol=1e-13 * scale) if ts[-1] > self.t0 else None
-            xs = np.repeat(x0[None], len(ts), 0) if sol is None else sol.y.T
-        u = np.stack([-self.gain(ti) @ xi + self.feedforward(ti) for ti, xi in zip(ts, xs)])
-        return xs, u
-
-
-def _g(res: FiniteHorizonLQ) -> np.ndarray:
-    return res.B @ np.linalg.solve(res.R, res.B.T)
+                            rtol=_RTOL, atol=1e-13 * scale)
+            xs = _pad(sol.y.T, len(ts))
+        u = []
+        for ti, xi in zip(ts, xs):
+            S, s, _ = dense(float(ti))
+            u.append(-np.linalg.solve(self.R, self.B.T @ (S @ xi - s)))
+        return xs, np.array(u)
 
 
 # ---------------------------------------------------------------- argument checks
@@ -379,9 +379,14 @@ def _exact(A, B, Q, R, G, S_inf, S_f, z_f, z_r, t0, t_f, tau):
         out[:n, :n], out[:n, n], out[n, :n], out[n, n] = S_inf, -s_inf, -s_inf, rho * tau_
         return out
 
-    @lru_cache(maxsize=64)
+    quantum = 4.0 * float(np.spacing(max(abs(t0), abs(t_f), tau[-1])))  # times are known to ~1 ulp
+
+    @lru_cache(maxsize=256)
+    def trans_q(steps: int) -> tuple[np.ndarray, np.ndarray]:
+        return _transition(F, Gt, steps * quantum)
+
     def trans(delta: float) -> tuple[np.ndarray, np.ndarray]:
-        return _transition(F, Gt, delta)
+        return trans_q(round(delta / quantum))
 
     D = [Sft - ref(0.0)]
     for j in range(1, len(tau)):
@@ -393,21 +398,31 @@ def _exact(A, B, Q, R, G, S_inf, S_f, z_f, z_r, t0, t_f, tau):
         ta = t_f - t
         j = max(0, int(np.searchsorted(tau, ta, side="right")) - 1)
         delta = ta - tau[j]
-        Dj = D[j] if delta <= 1e-14 * max(1.0, tau[-1]) else _flow(D[j], *trans(float(delta)))
+        Dj = D[j] if round(delta / quantum) == 0 else _flow(D[j], *trans(float(delta)))
         return ref(ta) + Dj
 
     if z_r is None or z_const is not None:
         def dense(t: float):
             return _split(dense_aug(t))
 
-        def step(ta: float, tb: float, x: np.ndarray) -> np.ndarray:
-            E, W = trans(float(tb - ta))
-            Db = dense_aug(tb) - ref(t_f - tb)
-            xt = np.linalg.solve(np.eye(n + 1) + W @ Db, E @ np.append(x, 1.0))
-            return xt[:n]
+        RiBt = np.linalg.solve(R, np.hstack([B.T, np.zeros((B.shape[1], 1))]))  # R⁻¹B̃ᵀ
+
+        def trajectory(ts: np.ndarray, x0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            # exact closed-loop transition t_a → t_b of x̃ = (x, 1): [I + W Δ(t_b)]⁻¹ E
+            xs, us, x, t_prev = [], [], np.append(x0, 1.0), t0
+            for tb in map(float, ts):
+                St = dense_aug(tb)
+                if tb > t_prev:
+                    E, W = trans(tb - t_prev)
+                    x = np.linalg.solve(np.eye(n + 1) + W @ (St - ref(t_f - tb)), E @ x)
+                    x[n] = 1.0
+                xs.append(x[:n].copy())
+                us.append(-RiBt @ St @ x)
+                t_prev = tb
+            return np.array(xs), np.array(us)
 
         grid = [_split(ref(ta) + Dj) for ta, Dj in zip(tau, D)]
-        return grid, dense, step, True, "exact Riccati flow map about the stabilizing algebraic solution"
+        return grid, dense, trajectory, True, "exact Riccati flow map about the stabilizing algebraic solution"
 
     # callable z_r: exact S(t); s and c backward with Radau, y = (s, c), τ = t_f − t
     def rhs(ta, y):
@@ -594,10 +609,10 @@ def finite_horizon_lq(
         )
     if S_inf is not None:
         used = "exact"
-        grid, dense, step, ok, msg = _exact(A, B, Q, R, G, S_inf, S_f, z_f, z_ref, t0, t_f, tau)
+        grid, dense, trajectory, ok, msg = _exact(A, B, Q, R, G, S_inf, S_f, z_f, z_ref, t0, t_f, tau)
     else:
         used = "ode"
-        grid, dense, step, ok, msg = _ode(A, G, Q, S_f, z_f, z_ref, t0, t_f, tau)
+        grid, dense, trajectory, ok, msg = _ode(A, G, Q, S_f, z_f, z_ref, t0, t_f, tau)
 
     grid = grid[::-1]  # ascending time
     S_grid = np.array([g[0] for g in grid])
@@ -619,5 +634,5 @@ def finite_horizon_lq(
         A=A, B=B, Q=Q, R=R, S_f=S_f, z_f=z_f, t0=t0, t_f=t_f,
         z_r=z_ref,
         _dense=dense,
-        _step=step,
+        _trajectory=trajectory,
     )

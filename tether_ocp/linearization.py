@@ -18,7 +18,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import cached_property
 
-import casadi as ca
 import numpy as np
 
 from .equilibrium import Equilibrium
@@ -87,20 +86,10 @@ def linearize(model: TetherModel, equilibrium: Equilibrium | np.ndarray, u_eq: n
         x_eq, u0 = model.check_state(equilibrium.x), model.check_input(equilibrium.u)
     else:
         x_eq, u0 = model.check_state(equilibrium), model.check_input(u_eq)
-    jac = _jacobian_function(model)
-    A, B = jac(x_eq, u0, t)
+    A, B = model.jacobians()(x_eq, u0, t)
     return LinearSystem(A=np.array(A), B=np.array(B), x_eq=x_eq.copy(), u_eq=u0.copy(),
                         state_names=model.state_names, input_names=model.input_names,
                         paper_scale=paper_units_scale(model))
-
-
-def _jacobian_function(model: TetherModel) -> ca.Function:
-    cached = getattr(model, "_jac_cache", None)
-    if cached is None:
-        x, u, t = model.x_sym, model.u_sym, model.t_sym
-        cached = ca.Function("AB", [x, u, t], [ca.jacobian(model.xdot_expr, x), ca.jacobian(model.xdot_expr, u)])
-        object.__setattr__(model, "_jac_cache", cached)
-    return cached
 
 
 @dataclass(frozen=True)

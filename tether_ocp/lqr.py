@@ -43,6 +43,7 @@ _MAX_NEWTON = 2
 _dgees = _lapack.dgees
 _dtrsyl = _lapack.dtrsyl
 _dgebal = _lapack.dgebal
+_dgeev = _lapack.dgeev
 _dgesv = _lapack.dgesv
 _dpotrf = _lapack.dpotrf
 _dtrtrs = _lapack.dtrtrs
@@ -357,9 +358,12 @@ def _select_none(re: float, im: float) -> bool:
 def _check_pbh(A: np.ndarray, B: np.ndarray, Q: np.ndarray, cross: bool) -> None:
     """Raise ControlDesignError unless (A, B) is stabilizable and (Q^{1/2}, A) detectable.
 
-    Only modes with Re λ ≥ -tol are tested, in the Schur basis A = Z T Zᵀ ordered so that these
-    k modes come first: T = [[T11, T12], [0, T22]]. Right eigenvectors of A for λ(T11) are Z1 y with
-    (T11 - λ) y = 0; left ones are (Z1ᵀ - X Z2ᵀ)ᵀ w with wᴴ(T11 - λ) = 0, where T11 X - X T22 = -T12.
+    Only the k modes with Re λ ≥ -tol are tested, in the Schur basis A = Z T Zᵀ ordered so that
+    they come first: T = [[T11, T12], [0, T22]]. Right eigenvectors of A for λ(T11) are Z1 y with
+    T11 y = λ y; left ones are (Z1ᵀ - X Z2ᵀ)ᵀ w with wᴴ T11 = λ wᴴ, where T11 X - X T22 = -T12.
+    Isolated eigenvalues use the eigenvectors of T11 (LAPACK dgeev, O(k³) for all); a cluster of
+    numerically equal eigenvalues uses the null spaces of T11 - λI from an SVD (its geometric
+    multiplicity). Total cost O(n³) for the Schur form plus O(n k² + k³).
     """
     n = A.shape[0]
     norm_a = float(np.abs(A).sum(axis=0).max())
@@ -368,15 +372,11 @@ def _check_pbh(A: np.ndarray, B: np.ndarray, Q: np.ndarray, cross: bool) -> None
                                       lwork=_gees_lwork(n))
     if info not in (0, n + 2):  # n + 2: rounding changed a selection flag; the ordering still holds
         raise ControlDesignError(f"the Schur form of `A` could not be computed (LAPACK dgees info={info}).")
-    k = int(np.count_nonzero(wr >= -tol_re)) if info == n + 2 else int(k)
+    if info == n + 2:
+        k = int(np.count_nonzero(wr >= -tol_re))
     if k == 0:
         return
     T11, Z1 = T[:k, :k], Z[:, :k]
-    modes = [(j, complex(wr[j], wi[j])) for j in range(k) if wi[j] >= 0.0]
-    null_tol = 10.0 * n * _EPS * max(norm_a, _TINY)
-    pair = "(A - B R⁻¹ Nᵀ, B)" if cross else "(A, B)"
-
-    # -- stabilizability: left eigenspaces against range(B) -------------------------------------
     if k < n:
         X, scale, info = _dtrsyl(T11, T[k:, k:], -T[:k, k:], isgn=-1)
         if info < 0:
@@ -384,37 +384,84 @@ def _check_pbh(A: np.ndarray, B: np.ndarray, Q: np.ndarray, cross: bool) -> None
         left_rows = Z1.T - (X / scale) @ Z[:, k:].T  # (k, n): left_rows @ A = T11 @ left_rows
     else:
         left_rows = Z1.T
-    col = np.sqrt(np.einsum("ij,ij->j", B, B))
-    Bh = B[:, col > 0.0] / col[col > 0.0]
-    for j, lam in modes:
-        u, s, vh = np.linalg.svd(T11 - lam * np.eye(k) if lam.imag else T11 - lam.real * np.eye(k))
-        g = max(1, int(np.count_nonzero(s <= null_tol)))
-        W, _ = np.linalg.qr(left_rows.T @ u[:, k - g:])  # left eigenspace of A, orthonormal (n, g)
-        angle = 0.0 if g > Bh.shape[1] else float(np.linalg.svd(W.conj().T @ Bh, compute_uv=False).min())
+    modes = _eigenspaces(T11, norm_a)  # [(λ, Y right (k, g), W left (k, g))] one per mode with Im λ ≥ 0
+    pair = "(A - B R⁻¹ Nᵀ, B)" if cross else "(A, B)"
+
+    # -- stabilizability: left eigenspaces against range(B) -------------------------------------
+    U_b = _orth(B)
+    for lam, Y, W in modes:
+        Wn = _orth(left_rows.T @ W)  # left eigenspace of A, orthonormal (n, g)
+        angle = _min_cosine(U_b, Wn)
         if angle <= _PBH_TOL:
-            v = Z1 @ vh[k - g].conj()
             raise ControlDesignError(
                 f"{pair} must be stabilizable; mode λ = {_fmt(lam)} (Re λ ≥ 0 within {tol_re:.2g}; "
-                f"eigenvector dominated by state {_dominant(v)}) is uncontrollable: "
+                f"eigenvector dominated by state {_dominant(Z1 @ Y[:, 0])}) is uncontrollable: "
                 f"rank [A - λI, B] < {n} (its left eigenvector is within {angle:.2g} rad of being "
-                f"orthogonal to every column of `B`). Hint: actuate that mode or remove it from the model.")
+                "orthogonal to range(`B`)). Hint: actuate that mode or remove it from the model.")
 
     # -- detectability: right eigenspaces against null(Q) --------------------------------------
     lam_q, U_q = np.linalg.eigh(Q)
     U_plus = U_q[:, lam_q > n * _EPS * max(float(lam_q[-1]), 0.0)]  # orthonormal basis of range(Q)
     qname = "((Q - N R⁻¹ Nᵀ)^{1/2}, A - B R⁻¹ Nᵀ)" if cross else "(Q^{1/2}, A)"
-    for j, lam in modes:
-        u, s, vh = np.linalg.svd(T11 - lam * np.eye(k) if lam.imag else T11 - lam.real * np.eye(k))
-        g = max(1, int(np.count_nonzero(s <= null_tol)))
-        V = Z1 @ vh[k - g:].conj().T  # right eigenspace of A, orthonormal (n, g)
-        r = U_plus.shape[1]
-        angle = 0.0 if g > r else float(np.linalg.svd(U_plus.T @ V, compute_uv=False).min())
+    for lam, Y, W in modes:
+        V = _orth(Z1 @ Y)  # right eigenspace of A, orthonormal (n, g)
+        angle = _min_cosine(U_plus, V)
         if angle <= _PBH_TOL:
+            dom = _dominant(V[:, 0])
             raise ControlDesignError(
                 f"{qname} must be detectable; mode λ = {_fmt(lam)} (Re λ ≥ 0 within {tol_re:.2g}; "
-                f"eigenvector dominated by state {_dominant(V[:, 0])}) is unobservable from the "
-                f"state weight: rank [A - λI; Q^{{1/2}}] < {n} (its eigenvector is within {angle:.2g} rad "
-                f"of the null space of `Q`). Hint: give state {_dominant(V[:, 0])} a positive weight in `Q`.")
+                f"eigenvector dominated by state {dom}) is unobservable from the state weight: "
+                f"rank [A - λI; Q^{{1/2}}] < {n} (its eigenvector is within {angle:.2g} rad of the null "
+                f"space of `Q`). Hint: give state {dom.split()[0]} a positive weight in `Q`.")
+
+
+def _eigenspaces(T: np.ndarray, norm_a: float) -> list[tuple[complex, np.ndarray, np.ndarray]]:
+    """Right and left eigenspaces of a small quasi-triangular T, one entry per mode with Im λ ≥ 0."""
+    k = T.shape[0]
+    wr, wi, vl, vr, info = _dgeev(T, compute_vl=1, compute_vr=1)
+    if info != 0:
+        raise ControlDesignError(f"the eigenvectors of the unstable modes could not be computed (info={info}).")
+    lam = wr + 1j * wi
+    cluster_tol = 1e-6 * max(norm_a, _TINY)  # defective eigenvalues split by ~ε^(1/p)‖A‖
+    null_tol = 10.0 * k * _EPS * max(norm_a, _TINY)
+    out, done = [], np.zeros(k, dtype=bool)
+    for j in range(k):
+        if done[j] or wi[j] < 0.0:
+            continue
+        near = np.abs(lam - lam[j]) <= cluster_tol
+        near &= ~(np.abs(lam - np.conj(lam[j])) < np.abs(lam - lam[j]))  # the conjugate twin is apart
+        if np.count_nonzero(near) == 1 and wi[j] == 0.0:
+            out.append((complex(lam[j]), vr[:, j:j + 1], vl[:, j:j + 1]))
+        elif np.count_nonzero(near) == 1:
+            out.append((complex(lam[j]), (vr[:, j] + 1j * vr[:, j + 1])[:, None],
+                        (vl[:, j] + 1j * vl[:, j + 1])[:, None]))
+        else:  # numerically repeated: eigenspaces from the SVD of T - λI (geometric multiplicity g)
+            u, s, vh = np.linalg.svd(T - lam[j] * np.eye(k))
+            g = max(1, int(np.count_nonzero(s <= null_tol)))
+            out.append((complex(lam[j]), vh[k - g:].conj().T, u[:, k - g:]))
+        done |= near
+        done |= np.abs(lam - np.conj(lam[j])) <= cluster_tol
+    return out
+
+
+def _orth(M: np.ndarray) -> np.ndarray:
+    """Orthonormal basis of range(M) (rank by the usual max(shape)·ε·σ₁ rule)."""
+    if M.shape[1] == 1:
+        nrm = float(np.linalg.norm(M))
+        return M / nrm if nrm > 0.0 else M[:, :0]
+    u, s, _ = np.linalg.svd(M, full_matrices=False)
+    return u[:, s > max(M.shape) * _EPS * (s[0] if s.size else 0.0)]
+
+
+def _min_cosine(U: np.ndarray, V: np.ndarray) -> float:
+    """Smallest ‖Uᴴ v‖ over unit v in range(V) (U, V orthonormal): the sine of the angle between
+    range(V) and range(U)ᗮ; 0 when dim range(V) > dim range(U)."""
+    if V.shape[1] > U.shape[1] or U.shape[1] == 0:
+        return 0.0
+    P = U.conj().T @ V
+    if V.shape[1] == 1:
+        return float(np.linalg.norm(P))
+    return float(np.linalg.svd(P, compute_uv=False).min())
 
 
 def _fmt(lam: complex) -> str:

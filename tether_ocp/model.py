@@ -166,6 +166,16 @@ class TetherModel:
         return int(j)
 
     # -- numeric helpers ------------------------------------------------------------------------
+    def jacobians(self) -> ca.Function:
+        """CasADi Function ``(x, u, t) -> (df/dx, df/du)``, built once per model and cached."""
+        cached = self.__dict__.get("_jacobians")
+        if cached is None:
+            cached = ca.Function("AB", [self.x_sym, self.u_sym, self.t_sym],
+                                 [ca.jacobian(self.xdot_expr, self.x_sym), ca.jacobian(self.xdot_expr, self.u_sym)],
+                                 ["x", "u", "t"], ["A", "B"])
+            object.__setattr__(self, "_jacobians", cached)
+        return cached
+
     def rhs(self, x, u=None, t: float = 0.0) -> np.ndarray:
         """Numeric xdot (nx,) at state `x`, input `u` (zeros if None) and time `t`."""
         x, u = self.check_state(x), self.check_input(u)
