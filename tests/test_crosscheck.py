@@ -8,9 +8,17 @@ lengths). Two checks:
 * instantaneous: at perturbed near-equilibrium states, the inertial accelerations, quaternion rate
   and angular acceleration implied by the model's ``f_t(x, u, t)`` (the state map
   ``from_lv_state`` differentiated along ``(xdot, 1)`` by complex step, so exactly) equal the
-  reference's right-hand side;
+  reference's right-hand side to 1e-9 (seen: <= 7e-13). The same state maps to the same
+  inertial velocities on both sides, so a difference of LV-seen accelerations is the inertial
+  difference rotated by C_li: one number measures both;
 * trajectories over one orbit of P with aerodynamics on: both integrated by DOP853 at rtol 1e-12,
-  the LV positions of every mass and the attitude matrix C_bl agree to 1e-6 of their excursion.
+  the LV positions of every mass and the attitude matrix C_bl agree to 1e-6 of their excursion
+  (seen: <= 1e-11). The constant aileron (and the thrust case's roll torque) spins the vehicle
+  slowly in roll, since nothing but Cl_beta * beta resists a steady roll moment, so the attitude
+  excursion is the full range of C_bl (~2): the runs exercise the nonlinear attitude model.
+
+The reference's own state maps, gravity-gradient loads and Jacobi integral are checked at the end,
+against the physics alone, so that agreement cannot come from a shared mistake in the maps.
 """
 
 from __future__ import annotations
@@ -24,7 +32,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from reference_cartesian import CartesianReference
+from reference_cartesian import CartesianReference, quat_to_dcm
 from tether_ocp.model import build_model
 from tether_ocp.params import SystemParams, paper_1994
 
@@ -219,7 +227,7 @@ ORBIT = paper_1994().orbit.period
 def test_one_orbit_agrees_with_cartesian_reference(n: int, control: str) -> None:
     rel = _relative_deviations(*_trajectories(n, control, ORBIT))
     # 1e-6 of the excursion: both integrations run at rtol 1e-12, the model's on ~100 km LV numbers,
-    # the reference's on inertial offsets from P of the same size.
+    # the reference's on inertial offsets from P of the same size; seen 5e-13 (n = 1) to 1e-11.
     assert max(rel.values()) <= 1e-6, rel
 
 
@@ -241,8 +249,6 @@ def test_reference_state_maps_invert_and_match_the_lv_definitions() -> None:
     np.testing.assert_allclose(lv["C_bl"], _C_bl(x[3 * n : 3 * n + 3]), rtol=0, atol=1e-14)
     np.testing.assert_allclose(lv["pqr"], x[6 * n + 3 :], rtol=0, atol=1e-15)
     # The closed-form LV axes equal the quaternion used by `from_lv_state`, and satisfy their definitions.
-    from reference_cartesian import quat_to_dcm
-
     C = ref.lv_to_inertial(t)
     np.testing.assert_allclose(C, quat_to_dcm(ref._lv_quat(t)), atol=1e-15)
     P, Pdot, _ = ref.satellite_state(t)
@@ -265,8 +271,6 @@ def test_reference_gravity_gradient_is_minus_grad_of_maccullagh_potential() -> N
     P, Pdot, Pddot = ref.satellite_state(0.0)
     y = np.concatenate([R - P, -Pdot, q, np.zeros(3)])
     ydot = ref.rhs(0.0, y, np.zeros(6))
-    from reference_cartesian import quat_to_dcm
-
     C = quat_to_dcm(q)
 
     def V2(r, C_ib):
@@ -280,7 +284,8 @@ def test_reference_gravity_gradient_is_minus_grad_of_maccullagh_potential() -> N
     dV_dangle = np.array([V2(R, C @ (np.eye(3) + 1j * h * skew(e))).imag / h for e in np.eye(3)])
     point_mass = -mu * R / np.linalg.norm(R) ** 3 - Pddot
     force = (ydot[3:6] - point_mass) * mass
-    np.testing.assert_allclose(force, -grad, rtol=1e-6)  # roundoff of the 9 m/s^2 subtracted: ~1e-15 / 1e-31 * 1e-20
+    # F / m ~ 1e9 m/s^2 dwarfs the 9 m/s^2 of point-mass gravity subtracted: only roundoff remains.
+    np.testing.assert_allclose(force, -grad, rtol=1e-12)
     np.testing.assert_allclose(ydot[10:13] * I, -dV_dangle, rtol=1e-12)
 
 
@@ -293,8 +298,6 @@ def test_reference_conserves_jacobi_integral_without_air() -> None:
     masses, sigma = np.array([420.0, 30.0, 30.0]), np.full(3, 1e5 / 3)
     ref = CartesianReference(params, n, "aero", masses=masses, sigma=sigma)
     mu, R0, nm, I, EA = params.orbit.mu, params.orbit.radius, ref.mean_motion, ref.inertia, params.tether.EA
-    from reference_cartesian import quat_to_dcm
-
     def jacobi(y, t):
         lv = ref.to_lv(y, t)
         rho, v = lv["positions"].T, lv["velocities"].T

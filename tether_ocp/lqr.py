@@ -18,7 +18,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import lru_cache
-from typing import Iterator, Literal
+from typing import Iterator, Literal, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -149,40 +149,30 @@ def lqr(A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike, N: ArrayLike | N
     >>> np.round(K, 6)
     array([[1.      , 1.732051]])
     """
-    A_, B_, Q_, R_, N_ = _validate(A, B, Q, R, N)
-
-    # -- Cholesky of R: R = L Lᵀ; everything with R⁻¹ goes through L -------------------------
-    L = _cholesky(R_)
-    Bl = _dtrtrs(L, B_.T, lower=1)[0].T  # B L⁻ᵀ
-    if N_ is None:
-        At, Qt = A_, Q_
-    else:
-        Nl = _dtrtrs(L, N_.T, lower=1)[0].T  # N L⁻ᵀ
-        At = A_ - Bl @ Nl.T  # A - B R⁻¹ Nᵀ
-        Qt = Q_ - Nl @ Nl.T  # Q - N R⁻¹ Nᵀ ⪰ 0 by the joint check
-        Qt = 0.5 * (Qt + Qt.T)
-
-    # -- stabilizability and detectability (PBH on the modes with Re λ ≥ 0) --------------------
-    _check_pbh(At, B_, Qt, cross=N_ is not None)
+    p = _prepare(A, B, Q, R, N)  # all validation, including the PBH tests
+    A_, B_, Q_, N_, L, Bl, Nl_ = p.A, p.B, p.Q, p.N, p.L, p.Bl, p.Nl
 
     # -- Hamiltonian Schur solve ---------------------------------------------------------------
     G = Bl @ Bl.T
-    S = _care_hamiltonian_schur(At, G, Qt)
+    S, d = _care_hamiltonian_schur(p.At, G, p.Qt)
+    w = 1.0 / (d[:, None] * d[None, :])
 
-    # -- residual and Newton–Kleinman refinement -------------------------------------------------
-    K = _gain(L, Bl, S, None if N_ is None else Nl)
-    res, rel = _residual(A_, B_, Q_, S, N_, K)
+    # -- residual and Newton–Kleinman refinement (judged in the balanced coordinates) -----------
+    K = _gain(L, Bl, S, Nl_)
+    res, rel, rel_b = _residual(A_, B_, Q_, S, N_, K, w)
     steps = 0
-    while rel > _RESIDUAL_TARGET and steps < _MAX_NEWTON:
-        S_new = _newton_kleinman_step(A_ - B_ @ K, S, res)
+    for _ in range(_MAX_NEWTON):
+        if max(rel, rel_b) <= _RESIDUAL_TARGET:
+            break
+        S_new = _newton_kleinman_step(A_ - B_ @ K, S, res, d)
         if S_new is None:
             break
-        K_new = _gain(L, Bl, S_new, None if N_ is None else Nl)
-        res_new, rel_new = _residual(A_, B_, Q_, S_new, N_, K_new)
+        K_new = _gain(L, Bl, S_new, Nl_)
+        res_new, rel_new, rel_b_new = _residual(A_, B_, Q_, S_new, N_, K_new, w)
+        if not max(rel_new, rel_b_new) < max(rel, rel_b):
+            break  # no progress: keep the better iterate
+        S, K, res, rel, rel_b = S_new, K_new, res_new, rel_new, rel_b_new
         steps += 1
-        if not rel_new < rel:
-            break
-        S, K, res, rel = S_new, K_new, res_new, rel_new
 
     E = np.linalg.eigvals(A_ - B_ @ K)
     return LQRResult(K=K, S=S, E=E, riccati_residual=float(rel),
@@ -217,14 +207,14 @@ def riccati_residual(A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike, S: 
     float
         The relative residual ``ρ``.
     """
-    A_ = check_square("A", as_matrix("A", A))
+    A_ = check_square("A", _real_matrix("A", A))
     n = A_.shape[0]
-    B_ = as_matrix("B", B, (n, None))
+    B_ = _real_matrix("B", B, (n, None))
     m = B_.shape[1]
-    Q_ = as_matrix("Q", Q, (n, n))
-    R_ = as_matrix("R", R, (m, m))
-    S_ = as_matrix("S", S, (n, n))
-    N_ = None if N is None else as_matrix("N", N, (n, m))
+    Q_ = _real_matrix("Q", Q, (n, n))
+    R_ = _real_matrix("R", R, (m, m))
+    S_ = _real_matrix("S", S, (n, n))
+    N_ = None if N is None else _real_matrix("N", N, (n, m))
     S_ = 0.5 * (S_ + S_.T)
     SBN = S_ @ B_ if N_ is None else S_ @ B_ + N_
     try:
@@ -290,18 +280,18 @@ def bryson(max_state: ArrayLike, max_control: ArrayLike) -> tuple[NDArray[np.flo
 # ------------------------------------------------------------------------------------------------
 def _validate(A, B, Q, R, N):
     """Shapes, finiteness and definiteness; return float arrays (symmetric parts of Q and R)."""
-    A_ = as_matrix("A", A)
+    A_ = _real_matrix("A", A)
     check_square("A", A_)
     n = A_.shape[0]
     if n == 0:
         raise ShapeError("`A` must have at least one state; got shape (0, 0).")
-    B_ = as_matrix("B", B, (n, None))
+    B_ = _real_matrix("B", B, (n, None))
     m = B_.shape[1]
     if m == 0:
         raise ShapeError(f"`B` must have at least one column (input); got shape {B_.shape}.")
-    Q_ = as_matrix("Q", Q, (n, n))
-    R_ = as_matrix("R", R, (m, m))
-    N_ = None if N is None else as_matrix("N", N, (n, m))
+    Q_ = _real_matrix("Q", Q, (n, n))
+    R_ = _real_matrix("R", R, (m, m))
+    N_ = None if N is None else _real_matrix("N", N, (n, m))
     Q_ = check_symmetric_psd("Q", Q_)
     R_ = check_symmetric_pd("R", R_)
     if N_ is not None:
@@ -316,6 +306,45 @@ def _validate(A, B, Q, R, N):
             raise ParameterError(f"{exc} The cross weight `N` is too large for `Q` and `R`: "
                                  "the cost xᵀQx + uᵀRu + 2xᵀNu must be nonnegative.") from None
     return A_, B_, Q_, R_, N_
+
+
+class _Prepared(NamedTuple):
+    """A validated problem: float arrays, R = L Lᵀ, Bl = B L⁻ᵀ, Nl = N L⁻ᵀ and the pair the
+    Hamiltonian uses, At = A - B R⁻¹ Nᵀ and Qt = Q - N R⁻¹ Nᵀ (At = A, Qt = Q without N)."""
+
+    A: np.ndarray
+    B: np.ndarray
+    Q: np.ndarray
+    R: np.ndarray
+    N: np.ndarray | None
+    L: np.ndarray
+    Bl: np.ndarray
+    Nl: np.ndarray | None
+    At: np.ndarray
+    Qt: np.ndarray
+
+
+def _prepare(A, B, Q, R, N) -> _Prepared:
+    """Every validation rule of :func:`lqr`, in order, then the PBH tests; raises on the first failure."""
+    A_, B_, Q_, R_, N_ = _validate(A, B, Q, R, N)
+    L = _cholesky(R_)
+    Bl = _dtrtrs(L, B_.T, lower=1)[0].T  # B L⁻ᵀ
+    if N_ is None:
+        Nl, At, Qt = None, A_, Q_
+    else:
+        Nl = _dtrtrs(L, N_.T, lower=1)[0].T  # N L⁻ᵀ
+        At = A_ - Bl @ Nl.T  # A - B R⁻¹ Nᵀ
+        Qt = Q_ - Nl @ Nl.T  # Q - N R⁻¹ Nᵀ ⪰ 0 by the joint check
+        Qt = 0.5 * (Qt + Qt.T)
+    _check_pbh(At, B_, Qt, cross=N_ is not None)
+    return _Prepared(A_, B_, Q_, R_, N_, L, Bl, Nl, At, Qt)
+
+
+def _real_matrix(name: str, a: ArrayLike, shape: tuple[int | None, int | None] | None = None) -> np.ndarray:
+    """:func:`as_matrix`, but a complex array is an error (numpy would only warn and drop Im)."""
+    if np.iscomplexobj(a):
+        raise ParameterError(f"`{name}` must be a real 2-D array; got a complex array.")
+    return as_matrix(name, a, shape)
 
 
 def _cholesky(R: np.ndarray) -> np.ndarray:
@@ -477,28 +506,20 @@ def _dominant(v: np.ndarray) -> str:
 # ------------------------------------------------------------------------------------------------
 # numerics
 # ------------------------------------------------------------------------------------------------
-def _care_hamiltonian_schur(A: np.ndarray, G: np.ndarray, Q: np.ndarray) -> np.ndarray:
-    """Stabilizing solution of AᵀS + SA - SGS + Q = 0 from the ordered Schur form of H."""
+def _care_hamiltonian_schur(A: np.ndarray, G: np.ndarray, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Stabilizing solution of AᵀS + SA - SGS + Q = 0 from the ordered Schur form of H.
+
+    Returns ``S`` and the balancing ``d`` (powers of two): the problem is solved in the state
+    x̃ = diag(d) x, where it reads (diag(d) A diag(d)⁻¹, diag(d) G diag(d), diag(d)⁻¹ Q diag(d)⁻¹),
+    and S = diag(d) S̃ diag(d).
+    """
     n = A.shape[0]
     H = np.empty((2 * n, 2 * n))
     H[:n, :n] = A
     H[:n, n:] = -G
     H[n:, :n] = -Q
     H[n:, n:] = -A.T
-    # symplectic balancing diag(D⁻¹, D) by powers of two (Benner 1997; as scipy does)
-    M = np.abs(H)
-    idx = np.arange(n)
-    M[idx, n + idx] += 1.0
-    M[n + idx, idx] += 1.0
-    np.fill_diagonal(M, 0.0)
-    sca = _dgebal(M, scale=1, permute=0)[3]
-    lg = np.log2(sca)
-    s = np.round(0.5 * (lg[n:] - lg[:n]))
-    d = None
-    if np.any(s):
-        d = np.exp2(s)  # D⁻¹: x̃ = D⁻¹ x
-        dd = np.concatenate([d, 1.0 / d])
-        H *= dd[:, None] / dd[None, :]
+    d = _symplectic_balance(H, n)
     T, sdim, wr, wi, Z, _, info = _dgees(_select_lhp, H, compute_v=1, sort_t=1, lwork=_gees_lwork(2 * n),
                                          overwrite_a=1)
     if info not in (0, 2 * n + 2) or sdim != n:
@@ -508,14 +529,39 @@ def _care_hamiltonian_schur(A: np.ndarray, G: np.ndarray, Q: np.ndarray) -> np.n
             f"part instead of {n} (closest to the imaginary axis: {_fmt(complex(wr[near], wi[near]))}); the "
             "problem is numerically on the boundary of stabilizability or detectability.")
     U11, U21 = Z[:n, :n], Z[n:, :n]
-    _, _, X, info = _dgesv(U11.T, U21.T)  # X = U11⁻ᵀ U21ᵀ = Sᵀ
+    _, _, X, info = _dgesv(U11.T, U21.T)  # X = U11⁻ᵀ U21ᵀ = S̃ᵀ
     if info != 0:
         raise ControlDesignError("the stable invariant subspace of the Hamiltonian is not a graph "
                                  "(U11 is singular); the problem is numerically ill-posed.")
     S = 0.5 * (X + X.T)
-    if d is not None:
-        S *= d[:, None] * d[None, :]
-    return S
+    S *= d[:, None] * d[None, :]
+    return S, d
+
+
+def _symplectic_balance(H: np.ndarray, n: int, max_rounds: int = 8) -> np.ndarray:
+    """Balance the Hamiltonian in place by diag(d, 1/d) H diag(1/d, d), d a power of two per state.
+
+    One LAPACK dgebal pass on |H| + |J| (diagonal removed) gives a general scaling diag(t₁, t₂);
+    the closest symplectic one is d = 2^round(log₂(t₂/t₁)/2) (Benner 1997, as in
+    scipy.linalg.solve_continuous_are). That recovers about half of a bad state scaling per pass,
+    so the pass is repeated until d = 1 (≤ max_rounds, 1 pass for a well-scaled problem).
+    """
+    idx = np.arange(n)
+    total = np.zeros(n)
+    for _ in range(max_rounds):
+        M = np.abs(H)
+        M[idx, n + idx] += 1.0
+        M[n + idx, idx] += 1.0
+        np.fill_diagonal(M, 0.0)
+        lg = np.log2(_dgebal(M, scale=1, permute=0)[3])
+        s = np.round(0.5 * (lg[n:] - lg[:n]))
+        if not np.any(s):
+            break
+        d = np.exp2(s)
+        dd = np.concatenate([d, 1.0 / d])
+        H *= dd[:, None] / dd[None, :]
+        total += s
+    return np.exp2(total)
 
 
 def _select_lhp(re: float, im: float) -> bool:
@@ -528,26 +574,35 @@ def _gain(L: np.ndarray, Bl: np.ndarray, S: np.ndarray, Nl: np.ndarray | None) -
     return _dtrtrs(L, M, lower=1, trans=1)[0]
 
 
-def _residual(A, B, Q, S, N, K) -> tuple[np.ndarray, float]:
-    """CARE residual matrix and its relative size (definition in :func:`riccati_residual`)."""
+def _residual(A, B, Q, S, N, K, w: np.ndarray | None = None) -> tuple[np.ndarray, float, float]:
+    """CARE residual matrix, its relative size (definition in :func:`riccati_residual`) and the
+    same relative size in the balanced coordinates x̃ = diag(d) x (``w = 1/(dᵢdⱼ)``; every term
+    transforms by the congruence X → D⁻¹XD⁻¹, so only elementwise weights are needed)."""
     AtS = A.T @ S
     SBN = S @ B if N is None else S @ B + N
     quad = SBN @ K
     res = AtS + AtS.T - quad + Q
     res = 0.5 * (res + res.T)
-    denom = np.linalg.norm(Q) + 2.0 * np.linalg.norm(AtS) + np.linalg.norm(quad)
-    return res, float(np.linalg.norm(res) / max(denom, _TINY))
+    nrm = np.linalg.norm
+    rel = float(nrm(res) / max(nrm(Q) + 2.0 * nrm(AtS) + nrm(quad), _TINY))
+    if w is None:
+        return res, rel, rel
+    rel_b = float(nrm(res * w) / max(nrm(Q * w) + 2.0 * nrm(AtS * w) + nrm(quad * w), _TINY))
+    return res, rel, rel_b
 
 
-def _newton_kleinman_step(Ac: np.ndarray, S: np.ndarray, res: np.ndarray) -> np.ndarray | None:
-    """S + Δ with Acᵀ Δ + Δ Ac = -res (Bartels–Stewart); None when the solve fails."""
+def _newton_kleinman_step(Ac: np.ndarray, S: np.ndarray, res: np.ndarray, d: np.ndarray) -> np.ndarray | None:
+    """S + Δ with Acᵀ Δ + Δ Ac = -res, solved (Bartels–Stewart) in the balanced coordinates
+    x̃ = diag(d) x; None when the solve fails."""
     n = Ac.shape[0]
-    T, _, _, _, U, _, info = _dgees(_select_none, Ac, compute_v=1, sort_t=0, lwork=_gees_lwork(n))
+    dd = d[:, None] * d[None, :]
+    Acb = Ac * (d[:, None] / d[None, :])
+    T, _, _, _, U, _, info = _dgees(_select_none, Acb, compute_v=1, sort_t=0, lwork=_gees_lwork(n))
     if info != 0:
         return None
-    C = U.T @ res @ U
+    C = U.T @ (res / dd) @ U
     Y, scale, info = _dtrsyl(T, T, -C, trana="T", tranb="N", isgn=1)
     if info < 0 or not scale > 0.0:
         return None
     D = U @ (Y / scale) @ U.T
-    return S + 0.5 * (D + D.T)
+    return S + 0.5 * (D + D.T) * dd

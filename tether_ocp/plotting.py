@@ -17,7 +17,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-__all__ = ["Curve", "Panel", "time_histories", "eigenvalue_map", "png_bytes", "bar_chart"]
+__all__ = ["Curve", "Panel", "Axes", "time_histories", "xy_figure", "eigenvalue_map", "png_bytes", "bar_chart"]
 
 COLORS = ("C0", "C3", "C2", "C1", "C4", "C5", "C6", "C7")
 
@@ -124,3 +124,38 @@ def png_bytes(fig: plt.Figure, dpi: int = 130) -> bytes:
     fig.savefig(buf, format="png", dpi=dpi, metadata={"Software": None})
     plt.close(fig)
     return buf.getvalue()
+
+
+@dataclass(frozen=True)
+class Axes:
+    """One x-y axes: curves, axis labels, title, log scales."""
+
+    curves: Sequence[Curve]
+    xlabel: str
+    ylabel: str
+    title: str = ""
+    logx: bool = False
+    logy: bool = False
+    marker: str = ""
+
+
+def xy_figure(axes_specs: Sequence[Axes], title: str, width: float = 12.0, height: float = 5.0) -> plt.Figure:
+    """Side-by-side x-y plots (each with its own axes labels)."""
+    fig, axes = plt.subplots(1, len(axes_specs), figsize=(width, height), squeeze=False)
+    for ax, spec in zip(axes[0], axes_specs):
+        for k, c in enumerate(spec.curves):
+            ax.plot(c.x, c.y, c.style, color=c.color or COLORS[k % len(COLORS)], label=c.label, ms=3, lw=1.2)
+        ax.set_xlabel(spec.xlabel)
+        ax.set_ylabel(spec.ylabel)
+        if spec.logx:
+            ax.set_xscale("log")
+        if spec.logy:
+            ax.set_yscale("log")
+        if spec.title:
+            ax.set_title(spec.title, fontsize=10)
+        ax.grid(alpha=0.3, which="both")
+        if len(spec.curves) > 1:
+            ax.legend(fontsize=8)
+    fig.suptitle(title, fontsize=11)
+    fig.tight_layout()
+    return fig

@@ -1,0 +1,73 @@
+"""A quick end-to-end run of every study in problems/, writing into a temporary results folder."""
+
+import importlib.util
+import json
+import sys
+from pathlib import Path
+
+import pytest
+
+PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
+
+
+def load(name):
+    spec = importlib.util.spec_from_file_location(name, PROBLEMS / f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[name] = mod  # dataclasses look their module up there
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.fixture
+def results(tmp_path, monkeypatch):
+    monkeypatch.setenv("TETHER_OCP_RESULTS", str(tmp_path))
+    return tmp_path
+
+
+def test_every_problem_has_a_quick_test():
+    tested = {n.removeprefix("test_study_") for n in globals() if n.startswith("test_study_")}
+    assert {p.stem for p in PROBLEMS.glob("*.py")} <= tested
+
+
+def test_study_paper_uncontrolled(results):
+    mod = load("paper_uncontrolled")
+    mod.main(mod.QUICK)
+    out = results / "paper_uncontrolled"
+    s = json.loads((out / "summary.json").read_text())
+    assert s["simulation"]["success"] and s["equilibrium_success"]
+    for f in ("in_plane.png", "out_of_plane.png", "pitch.png"):
+        assert (out / f).stat().st_size > 10_000
+
+
+def test_study_paper_table2(results):
+    mod = load("paper_table2")
+    mod.main(mod.QUICK)
+    out = results / "paper_table2"
+    s = json.loads((out / "summary.json").read_text())
+    for key in ("x_km", "y_km", "z_km", "theta1_deg", "stretch_km", "tension_N", "altitude_km", "density_kg_m3",
+                "dynamic_pressure_Pa", "pitch_rad"):
+        assert key in s["equilibrium"] and key in s["calibration"]["equilibrium"]
+    assert len(s["A"]) == 12 and len(s["A"][0]) == 12
+    assert all({"mode", "re", "im"} <= set(e) for e in s["eigenvalues"])
+    assert {"A", "eigenvalues", "equilibrium"} <= set(s["paper"])
+    assert {"rho0_kg_m3", "H_m", "Cm_alpha"} <= set(s["calibration"]["parameters"]) and "residual" in s["calibration"]
+    # every entry that differs from Table 2 beyond the printed precision carries an explanation
+    for row in s["A_comparison"]:
+        if row["faithful_differs"]:
+            assert row["explanation_faithful"] and row["explanation_faithful"] != "UNEXPLAINED", row
+        if row["calibrated_differs"]:
+            assert row["explanation_calibrated"] and row["explanation_calibrated"] != "UNEXPLAINED", row
+    md = (out / "table2.md").read_text()
+    assert "-24.55" in md and "-98.73" in md and "## Calibration" in md
+    for f in ("eigenvalues.png", "uncontrolled_faithful.png", "uncontrolled_calibrated.png"):
+        assert (out / f).stat().st_size > 10_000
+
+
+def test_study_tether_convergence(results):
+    mod = load("tether_convergence")
+    mod.main(mod.QUICK)
+    out = results / "tether_convergence"
+    s = json.loads((out / "summary.json").read_text())
+    assert [c["n_segments"] for c in s["cases"]] == list(mod.QUICK.n_values)
+    assert all(c["equilibrium_success"] for c in s["cases"])
+    assert (out / "table.md").exists() and (out / "convergence.png").stat().st_size > 10_000
