@@ -28,25 +28,30 @@ with ``λ = S x + s`` the terminal condition ``λ(t_f) = S_f x_f − S_f z_f`` f
 ``λ0 = S(t0) x0 − s(t0)``. (Eq. 23's differential equation is homogeneous for ``z_r = 0`` and is the
 same under either sign, so only the boundary condition decides.)
 
-Methods. ``"exact"`` (time-invariant data; ``z_r`` constant or absent) writes the Riccati solution of
-the system augmented by a constant state, ``S̃ = [[S, −s], [−sᵀ, c]]``, as
-``S̃(τ) = S̃∞(τ) + Δ(τ)`` around the stabilizing algebraic solution (``τ = t_f − t``). With
-``F = Ã − G̃ S̃∞`` (stable up to the constant mode), ``E(τ) = e^{Fτ}`` and the Gramian
-``W(τ) = ∫_0^τ e^{Fρ} G̃ e^{Fᵀρ} dρ`` the deviation obeys the closed form
+Methods. ``"exact"`` propagates the Riccati solution of the system augmented by a constant state,
+``x̃ = (x, 1)``, ``S̃ = [[S, −s], [−sᵀ, c]]`` (so S, s and c come out of one matrix equation), with
+the exact flow map of the Riccati equation over a step ``δ`` (``τ = t_f − t``)::
 
-    Δ(τ) = E(τ)ᵀ Δ(0) [I + W(τ) Δ(0)]⁻¹ E(τ),
+    S̃(τ + δ) = Q_δ + A_δᵀ S̃(τ) [I + G_δ S̃(τ)]⁻¹ A_δ,
 
-applied step by step along the grid (the exact flow map of the Riccati equation over one step).
-Only decaying exponentials appear, so it is stable for any horizon and any stiffness;
-``E``, ``W`` come from a Van Loan matrix exponential on a short substep and exact doubling.
-A callable ``z_r`` keeps the exact ``S(t)`` and integrates ``s, c`` backward with Radau.
+where ``(A_δ, G_δ, Q_δ)`` is the scattering form of the Hamiltonian matrix exponential over ``δ``,
+built from ``e^{Hδ/2^k}`` on a short substep and ``k`` exact doublings (see :func:`_scattering`).
+Only bounded, PSD quantities are combined, so it is stable for any horizon and any stiffness,
+needs no algebraic Riccati solution (unstabilizable modes are fine), and is exact between grid
+points too (dense output by one more flow map). A callable ``z_r`` keeps the exact ``S(t)`` and
+integrates ``s, c`` backward with Radau (costly: one flow-map evaluation per right-hand side).
+The classical alternative ``S = S∞ + Δ`` about the stabilizing algebraic solution was tried and
+dropped: when weakly controlled slow modes make ``‖S∞‖ ≫ ‖S(t)‖`` (orbital-rate modes under
+aerodynamic control), the residual floor of the computed ``S∞`` (≈ ε‖S∞‖²‖G‖) drives an error of
+order ``τ·residual`` (6e-7 relative at τ = 10 s on the 66-state stand-in of ``bench/riccati.py``, against 5e-13 here).
 ``"ode"`` integrates the vectorized augmented Riccati equation backward with Radau (analytic
-Jacobian), symmetrized; it needs no algebraic solution but costs ``O(n⁶)`` per Jacobian
-factorization, so it is meant for small models and as a cross-check. ``"auto"`` uses ``"exact"``
-when a stabilizing algebraic solution exists and ``"ode"`` otherwise.
+Jacobian, rtol 1e-10), symmetrized; its Jacobian has ``(n+1)⁴`` entries, so it is meant for small
+models and as a cross-check. ``"auto"`` is ``"exact"``, which applies to every problem accepted.
 
 References: A. E. Bryson and Y.-C. Ho, *Applied Optimal Control*, 1975, Sec. 5.2 (tracking, the
-``S, s`` split); C. F. Van Loan, IEEE TAC 23(3), 1978 (integrals of matrix exponentials).
+``S, s`` split); E. K.-W. Chu, H.-Y. Fan, W.-W. Lin, "A structure-preserving doubling algorithm for
+continuous-time algebraic Riccati equations", Linear Algebra Appl. 396, 2005 (the doubling
+formulas); N. J. Higham, SIAM J. Matrix Anal. Appl. 26(4), 2005 (Padé degree for expm).
 """
 
 from __future__ import annotations
@@ -58,13 +63,12 @@ from functools import lru_cache
 from typing import Literal, Union
 
 import numpy as np
-import scipy.linalg
 import scipy.sparse as sp
 from numpy.typing import ArrayLike
 from scipy.integrate import solve_ivp
 
 from ._checks import as_matrix, check_finite, check_square, check_symmetric_pd, check_symmetric_psd
-from .errors import ControlDesignError, ParameterError, ShapeError
+from .errors import ParameterError, ShapeError
 
 __all__ = ["FiniteHorizonLQ", "finite_horizon_lq"]
 
@@ -125,15 +129,18 @@ class FiniteHorizonLQ:
     _dense: Callable[[float], tuple[np.ndarray, np.ndarray, float]] = field(repr=False, compare=False)
     _trajectory: Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]] | None = field(repr=False, compare=False)
 
+    def __repr__(self) -> str:
+        n, m = self.B.shape
+        return (f"FiniteHorizonLQ(method={self.method!r}, n={n}, m={m}, t0={self.t0:g}, t_f={self.t_f:g}, "
+                f"n_t={len(self.t)}, success={self.success})")
+
     # -- dense evaluation
     def _times(self, t: ArrayLike) -> np.ndarray:
         ts = np.asarray(t, dtype=float)
         slack = 1e-12 * (self.t_f - self.t0)
-        if not np.all(np.isfinite(ts)) or np.any(ts < self.t0 - slack) or np.any(ts > self.t_f + slack):
-            raise ParameterError(
-                f"`t` must lie in the horizon [t0, t_f] = [{self.t0:g}, {self.t_f:g}] s; got "
-                f"{ts.min() if ts.size else ts!r}..{ts.max() if ts.size else ts!r}."
-            )
+        if ts.size and (not np.all(np.isfinite(ts)) or ts.min() < self.t0 - slack or ts.max() > self.t_f + slack):
+            got = f"t = {float(ts):g}" if ts.ndim == 0 else f"times from {ts.min():g} to {ts.max():g}"
+            raise ParameterError(f"`t` must lie in the horizon [t0, t_f] = [{self.t0:g}, {self.t_f:g}] s; got {got}.")
         return np.clip(ts, self.t0, self.t_f)
 
     def _map(self, t: ArrayLike, pick: Callable[[np.ndarray, np.ndarray, float], np.ndarray]) -> np.ndarray:
@@ -186,8 +193,8 @@ class FiniteHorizonLQ:
         Notes
         -----
         The exact method with constant ``z_r`` steps the exact closed-loop transition
-        ``[I + W Δ(t_b)]⁻¹ E`` between output times; otherwise Radau integrates the closed loop
-        (relative tolerance 1e-10).
+        ``x̃(t_b) = [I + G_δ S̃(t_b)]⁻¹ A_δ x̃(t_a)`` between output times; otherwise Radau
+        integrates the closed loop (relative tolerance 1e-10).
         """
         n = self.A.shape[0]
         x0 = _vector("x0", x0, n)
@@ -219,6 +226,11 @@ class FiniteHorizonLQ:
             S, s, _ = dense(float(ti))
             u.append(-np.linalg.solve(self.R, self.B.T @ (S @ xi - s)))
         return xs, np.array(u)
+
+
+def _readonly(a: np.ndarray) -> np.ndarray:
+    a.flags.writeable = False
+    return a
 
 
 # ---------------------------------------------------------------- argument checks
@@ -284,60 +296,45 @@ def _expm_small(X: np.ndarray) -> np.ndarray:
     return np.linalg.solve(V - U, V + U)
 
 
-def _transition(F: np.ndarray, G: np.ndarray, delta: float) -> tuple[np.ndarray, np.ndarray]:
-    """``E = e^{Fδ}`` and ``W = ∫_0^δ e^{Fρ} G e^{Fᵀρ} dρ``: Van Loan on ``δ/2^k``, then exact doubling.
+def _scattering(A: np.ndarray, G: np.ndarray, Q: np.ndarray, delta: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The exact flow map of ``dS/dτ = AᵀS + SA − SGS + Q`` over ``δ`` as a triple ``(A_δ, G_δ, Q_δ)``.
 
-    The substep makes the Van Loan block ``[[−F, G], [0, Fᵀ]] δ/2^k`` of 1-norm ≤ 1; the doubling
-    ``W(2h) = W(h) + E(h) W(h) E(h)ᵀ``, ``E(2h) = E(h)²`` only adds PSD terms and never forms the
-    growing ``e^{−Fδ}``.
+    ``S(τ + δ) = Q_δ + A_δᵀ S(τ) [I + G_δ S(τ)]⁻¹ A_δ``, with ``G_δ, Q_δ`` symmetric PSD. The triple
+    is the scattering form of the Hamiltonian two-point problem on ``[0, δ]``: with ``x(0)`` and
+    ``λ(δ)`` given, ``x(δ) = A_δ x(0) − G_δ λ(δ)`` and ``λ(0) = Q_δ x(0) + A_δᵀ λ(δ)``. It comes
+    from ``e^{Hδ/2^k}`` (``H = [[A, −G], [−Q, −Aᵀ]]`` of 1-norm ≤ 1 after scaling) and ``k`` exact
+    doublings (the Redheffer star product of the map with itself, as in the structure-preserving
+    doubling algorithm)::
+
+        A₂ = A (I + GQ)⁻¹ A,   G₂ = G + A (I + GQ)⁻¹ G Aᵀ,   Q₂ = Q + Aᵀ Q (I + GQ)⁻¹ A,
+
+    which only combine bounded, PSD quantities: no growing exponential is ever formed, so any
+    ``δ`` and any stiffness are fine. ``G`` and ``Q`` are balanced (``S → γS``) for the first step.
     """
-    n = F.shape[0]
-    M = np.zeros((2 * n, 2 * n))
-    M[:n, :n], M[:n, n:], M[n:, n:] = -F, G, F.T
-    k = max(0, math.ceil(math.log2(max(np.linalg.norm(M, 1) * delta, 1e-300))))
-    X = _expm_small(M * (delta / 2.0**k))
-    E = X[n:, n:].T
-    W = E @ X[:n, n:]
+    N = A.shape[0]
+    gq, gg = float(np.max(np.abs(Q))), float(np.max(np.abs(G)))
+    gamma = math.sqrt(gg / gq) if gq > 0 and gg > 0 else 1.0
+    H = np.block([[A, -G / gamma], [-Q * gamma, -A.T]])
+    k = max(0, math.ceil(math.log2(max(np.linalg.norm(H, 1) * delta, 1e-300))))
+    P = _expm_small(H * (delta / 2.0**k))
+    P22_inv = np.linalg.inv(P[N:, N:])  # ≈ I: the substep is short
+    Ad, Gd, Qd = P22_inv.T, -P[:N, N:] @ P22_inv, -P22_inv @ P[N:, :N]
+    Gd, Qd = 0.5 * (Gd + Gd.T), 0.5 * (Qd + Qd.T)
+    eye = np.eye(N)
     for _ in range(k):
-        W = W + E @ W @ E.T
-        E = E @ E
-    return E, 0.5 * (W + W.T)
+        M = eye + Gd @ Qd
+        X = np.linalg.solve(M, Ad)
+        Y = np.linalg.solve(M, Gd)
+        Gd, Qd, Ad = Gd + Ad @ Y @ Ad.T, Qd + Ad.T @ Qd @ X, Ad @ X
+        Gd, Qd = 0.5 * (Gd + Gd.T), 0.5 * (Qd + Qd.T)
+    return Ad, Gd * gamma, Qd / gamma
 
 
-def _flow(D: np.ndarray, E: np.ndarray, W: np.ndarray) -> np.ndarray:
-    """Exact Riccati flow map over one step: ``Eᵀ D (I + W D)⁻¹ E`` (``D`` symmetric), symmetrized."""
-    Y = np.linalg.solve(np.eye(len(D)) + D @ W, D)  # = (I + D W)⁻¹ D = D (I + W D)⁻¹
-    out = E.T @ Y @ E
+def _flow(S: np.ndarray, Ad: np.ndarray, Gd: np.ndarray, Qd: np.ndarray) -> np.ndarray:
+    """Apply the flow map: ``Q_δ + A_δᵀ S (I + G_δ S)⁻¹ A_δ`` (``S`` symmetric), symmetrized."""
+    Y = np.linalg.solve(np.eye(len(S)) + S @ Gd, S)  # = (I + S G)⁻¹ S = S (I + G S)⁻¹
+    out = Qd + Ad.T @ Y @ Ad
     return 0.5 * (out + out.T)
-
-
-def _stabilizing_care(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray, G: np.ndarray) -> np.ndarray | None:
-    """Stabilizing solution of ``AᵀS + SA − SGS + Q = 0`` refined by Newton–Kleinman steps, or None."""
-    try:
-        S = scipy.linalg.solve_continuous_are(A, B, Q, R)
-    except (np.linalg.LinAlgError, ValueError):
-        return None
-    if not np.all(np.isfinite(S)):
-        return None
-    S = 0.5 * (S + S.T)
-
-    def residual(X):
-        return float(np.max(np.abs(A.T @ X + X @ A - X @ G @ X + Q)))
-
-    res = residual(S)
-    for _ in range(3):  # Kleinman: (A − GS)ᵀX + X(A − GS) = −(Q + SGS)
-        Acl = A - G @ S
-        if np.max(np.linalg.eigvals(Acl).real) >= 0:
-            return None
-        X = scipy.linalg.solve_continuous_lyapunov(Acl.T, -(Q + S @ G @ S))
-        X = 0.5 * (X + X.T)
-        r = residual(X)
-        if not r < res:
-            break
-        S, res = X, r
-    if np.max(np.linalg.eigvals(A - G @ S).real) >= 0:
-        return None
-    return S
 
 
 def _augment(A, G, Q, z_r, S_f, z_f):
@@ -363,43 +360,29 @@ def _split(St: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
 
 
 # ---------------------------------------------------------------- exact method
-def _exact(A, B, Q, R, G, S_inf, S_f, z_f, z_r, t0, t_f, tau):
+def _exact(A, B, Q, R, G, S_f, z_f, z_r, t0, t_f, tau):
     n = A.shape[0]
     z_const = z_r if isinstance(z_r, np.ndarray) else None
-    # reference solution S̃∞(τ) = [[S∞, −s∞], [−s∞ᵀ, ρτ]] of the augmented Riccati equation
-    F0 = A - G @ S_inf
-    s_inf = np.zeros(n) if z_const is None else np.linalg.solve(-F0.T, Q @ z_const)
-    rho = (0.0 if z_const is None else float(z_const @ Q @ z_const)) - float(s_inf @ G @ s_inf)
-    At, Gt, _, Sft = _augment(A, G, Q, z_const, S_f, z_f)
-    F = np.zeros((n + 1, n + 1))
-    F[:n, :n], F[:n, n] = F0, G @ s_inf
-
-    def ref(tau_: float) -> np.ndarray:
-        out = np.zeros((n + 1, n + 1))
-        out[:n, :n], out[:n, n], out[n, :n], out[n, n] = S_inf, -s_inf, -s_inf, rho * tau_
-        return out
-
+    At, Gt, Qt, Sft = _augment(A, G, Q, z_const, S_f, z_f)
     quantum = 4.0 * float(np.spacing(max(abs(t0), abs(t_f), tau[-1])))  # times are known to ~1 ulp
 
     @lru_cache(maxsize=256)
-    def trans_q(steps: int) -> tuple[np.ndarray, np.ndarray]:
-        return _transition(F, Gt, steps * quantum)
+    def flow_map_q(steps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return _scattering(At, Gt, Qt, steps * quantum)
 
-    def trans(delta: float) -> tuple[np.ndarray, np.ndarray]:
-        return trans_q(round(delta / quantum))
+    def flow_map(delta: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return flow_map_q(round(delta / quantum))
 
-    D = [Sft - ref(0.0)]
+    St_grid = [Sft]
     for j in range(1, len(tau)):
-        D.append(_flow(D[-1], *trans(float(tau[j] - tau[j - 1]))))
-    D = np.array(D)
+        St_grid.append(_flow(St_grid[-1], *flow_map(float(tau[j] - tau[j - 1]))))
 
     @lru_cache(maxsize=32)  # Radau re-evaluates the same stage times during its Newton iterations
     def dense_aug(t: float) -> np.ndarray:
         ta = t_f - t
         j = max(0, int(np.searchsorted(tau, ta, side="right")) - 1)
         delta = ta - tau[j]
-        Dj = D[j] if round(delta / quantum) == 0 else _flow(D[j], *trans(float(delta)))
-        return ref(ta) + Dj
+        return St_grid[j] if round(delta / quantum) == 0 else _flow(St_grid[j], *flow_map(float(delta)))
 
     if z_r is None or z_const is not None:
         def dense(t: float):
@@ -408,21 +391,21 @@ def _exact(A, B, Q, R, G, S_inf, S_f, z_f, z_r, t0, t_f, tau):
         RiBt = np.linalg.solve(R, np.hstack([B.T, np.zeros((B.shape[1], 1))]))  # R⁻¹B̃ᵀ
 
         def trajectory(ts: np.ndarray, x0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-            # exact closed-loop transition t_a → t_b of x̃ = (x, 1): [I + W Δ(t_b)]⁻¹ E
+            # exact closed-loop transition t_a → t_b of x̃ = (x, 1): x̃_b = [I + G_δ S̃(t_b)]⁻¹ A_δ x̃_a
             xs, us, x, t_prev = [], [], np.append(x0, 1.0), t0
             for tb in map(float, ts):
                 St = dense_aug(tb)
                 if tb > t_prev:
-                    E, W = trans(tb - t_prev)
-                    x = np.linalg.solve(np.eye(n + 1) + W @ (St - ref(t_f - tb)), E @ x)
+                    Ad, Gd, _ = flow_map(tb - t_prev)
+                    x = np.linalg.solve(np.eye(n + 1) + Gd @ St, Ad @ x)
                     x[n] = 1.0
                 xs.append(x[:n].copy())
                 us.append(-RiBt @ St @ x)
                 t_prev = tb
             return np.array(xs), np.array(us)
 
-        grid = [_split(ref(ta) + Dj) for ta, Dj in zip(tau, D)]
-        return grid, dense, trajectory, True, "exact Riccati flow map about the stabilizing algebraic solution"
+        grid = [_split(St) for St in St_grid]
+        return grid, dense, trajectory, True, "exact Riccati flow map (Hamiltonian scattering form with doubling)"
 
     # callable z_r: exact S(t); s and c backward with Radau, y = (s, c), τ = t_f − t
     def rhs(ta, y):
@@ -442,7 +425,7 @@ def _exact(A, B, Q, R, G, S_inf, S_f, z_f, z_r, t0, t_f, tau):
     sol = solve_ivp(rhs, (0.0, tau[-1]), y0, method="Radau", t_eval=tau, jac=jac, dense_output=True,
                     rtol=_RTOL, atol=1e-13 * scale)
     Y = _pad(sol.y.T, len(tau))
-    grid = [(ref(ta)[:n, :n] + Dj[:n, :n], y[:n], float(y[n])) for ta, Dj, y in zip(tau, D, Y)]
+    grid = [(St[:n, :n].copy(), y[:n], float(y[n])) for St, y in zip(St_grid, Y)]
 
     def dense_cb(t: float):
         y = sol.sol(t_f - t)
@@ -540,9 +523,9 @@ def finite_horizon_lq(
     t0 : float, default 0.0
         Initial time [s].
     method : {"auto", "exact", "ode"}, default "auto"
-        ``"exact"``: closed-form flow map about the stabilizing algebraic Riccati solution (needs
-        one; raises :class:`ControlDesignError` otherwise). ``"ode"``: Radau on the vectorized
-        Riccati equation (small models). ``"auto"``: ``"exact"`` when it applies.
+        ``"exact"``: the exact flow map of the Riccati equation (Hamiltonian exponential in
+        scattering form with doubling), step by step along the grid. ``"ode"``: Radau on the
+        vectorized Riccati equation (small models; a cross-check). ``"auto"``: ``"exact"``.
     grid_step : float, optional
         Spacing [s] of the stored grid, laid backward from ``t_f`` (the first interval may be
         shorter); default ``(t_f − t0)/200``. Values between grid points are exact (``"exact"``)
@@ -557,9 +540,7 @@ def finite_horizon_lq(
     ------
     ShapeError, ParameterError
         On wrong shapes, non-finite values, ``Q``/``S_f`` not symmetric PSD, ``R`` not symmetric
-        PD, ``t_f ≤ t0``, a bad ``grid_step`` or ``method``.
-    ControlDesignError
-        ``method="exact"`` without a stabilizing algebraic Riccati solution.
+        PD, ``t_f ≤ t0``, a bad ``grid_step`` or ``method``, a ``z_r`` of the wrong shape.
 
     Examples
     --------
@@ -570,8 +551,7 @@ def finite_horizon_lq(
     # -- validate
     A = check_square("A", as_matrix("A", A))
     n = A.shape[0]
-    B = np.asarray(B, dtype=float) if not isinstance(B, np.ndarray) else B
-    if np.ndim(B) == 1 and np.shape(B)[0] == n:
+    if np.ndim(B) == 1 and len(B) == n:  # a single input may be given as a vector
         B = np.reshape(B, (n, 1))
     B = as_matrix("B", B, (n, None))
     m = B.shape[1]
@@ -600,16 +580,9 @@ def finite_horizon_lq(
 
     G = B @ np.linalg.solve(R, B.T)
     G = 0.5 * (G + G.T)
-    S_inf = None if method == "ode" else _stabilizing_care(A, B, Q, R, G)
-    if method == "exact" and S_inf is None:
-        raise ControlDesignError(
-            "`method`='exact' needs the stabilizing solution of the algebraic Riccati equation, which "
-            "does not exist for these (A, B, Q, R) (an unstabilizable mode or an undetectable mode on "
-            "the imaginary axis); use method='ode'."
-        )
-    if S_inf is not None:
+    if method in ("auto", "exact"):
         used = "exact"
-        grid, dense, trajectory, ok, msg = _exact(A, B, Q, R, G, S_inf, S_f, z_f, z_ref, t0, t_f, tau)
+        grid, dense, trajectory, ok, msg = _exact(A, B, Q, R, G, S_f, z_f, z_ref, t0, t_f, tau)
     else:
         used = "ode"
         grid, dense, trajectory, ok, msg = _ode(A, G, Q, S_f, z_f, z_ref, t0, t_f, tau)
@@ -622,16 +595,17 @@ def finite_horizon_lq(
     t_grid = (t_f - tau)[::-1]
     t_grid[0], t_grid[-1] = t0, t_f
     return FiniteHorizonLQ(
-        t=t_grid,
-        S_grid=S_grid,
-        s_grid=s_grid,
-        c_grid=c_grid,
-        K_grid=np.einsum("mi,tij->tmj", RiB, S_grid),
-        k_grid=s_grid @ RiB.T,
+        t=_readonly(t_grid),
+        S_grid=_readonly(S_grid),
+        s_grid=_readonly(s_grid),
+        c_grid=_readonly(c_grid),
+        K_grid=_readonly(np.einsum("mi,tij->tmj", RiB, S_grid)),
+        k_grid=_readonly(s_grid @ RiB.T),
         method=used,
         success=ok,
         message=msg,
-        A=A, B=B, Q=Q, R=R, S_f=S_f, z_f=z_f, t0=t0, t_f=t_f,
+        A=_readonly(A), B=_readonly(B), Q=_readonly(Q), R=_readonly(R), S_f=_readonly(S_f), z_f=_readonly(z_f),
+        t0=t0, t_f=t_f,
         z_r=z_ref,
         _dense=dense,
         _trajectory=trajectory,

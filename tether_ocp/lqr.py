@@ -9,13 +9,15 @@ stabilizing solution of the continuous algebraic Riccati equation (CARE)
 and ``E`` are the eigenvalues of ``A - BK``. :func:`lqr` validates every argument first (shapes,
 finiteness, definiteness, stabilizability, detectability; a failed rule raises with the argument,
 the rule, the value and, for a mode, its eigenvalue), then solves the CARE by the ordered real Schur
-form of the (symplectically balanced) Hamiltonian matrix and refines the result with at most two
-Newton–Kleinman steps when the relative residual is above ``1e-13``. :func:`bryson` turns
-physical bounds into diagonal weights; :func:`riccati_residual` measures any candidate ``S``.
+form of the (symplectically balanced) Hamiltonian matrix and refines the result by Newton–Kleinman
+steps (usually one) while the relative residual is above ``max(1e-13, 10·n·ε)``.
+:func:`bryson` turns physical bounds into diagonal weights; :func:`riccati_residual` measures
+any candidate ``S``.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import lru_cache
 from typing import Iterator, Literal, NamedTuple
@@ -36,15 +38,23 @@ _RE_TOL = 1e-12
 # A mode counts as uncontrollable (unobservable) when its left (right) eigenspace is within this
 # angle (in radians, ≈ √ε) of the orthogonal complement of range(B) (of the null space of Q).
 _PBH_TOL = 1e-8
-# Newton–Kleinman refinement runs while the relative residual is above this, at most _MAX_NEWTON times.
+# Newton–Kleinman refinement runs while the relative residual is above max(_RESIDUAL_TARGET, 10·n·ε)
+# (the rounding floor of evaluating the residual of an n x n CARE): up to _MAX_NEWTON cheap steps
+# (reusing the Hamiltonian's Schur form), stopping when one gains less than 10x; if that happens
+# above _RESIDUAL_ACCEPT, full Newton steps follow while each gains 2x (at most _MAX_NEWTON_HARD).
 _RESIDUAL_TARGET = 1e-13
-_MAX_NEWTON = 2
+_RESIDUAL_ACCEPT = 1e-12
+_MAX_NEWTON = 2  # cheap steps
+_MAX_NEWTON_HARD = 6  # all steps, for ill-conditioned problems where full steps keep gaining 2x
 
 _dgees = _lapack.dgees
 _dtrsyl = _lapack.dtrsyl
 _dgebal = _lapack.dgebal
 _dgeev = _lapack.dgeev
+_dlange = _lapack.dlange
+_dgesdd = _lapack.dgesdd
 _dgesv = _lapack.dgesv
+_dgetrs = _lapack.dgetrs
 _dpotrf = _lapack.dpotrf
 _dtrtrs = _lapack.dtrtrs
 
@@ -68,7 +78,7 @@ class LQRResult:
         ``"schur"``: ordered Schur form of the Hamiltonian only; ``"schur+newton"``: followed by
         ``newton_steps`` Newton–Kleinman refinement steps.
     newton_steps : int
-        Number of Newton–Kleinman steps taken (0, 1 or 2).
+        Number of accepted Newton–Kleinman steps (usually 0 or 1; at most 6).
     """
 
     K: NDArray[np.float64]
@@ -128,20 +138,33 @@ def lqr(A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike, N: ArrayLike | N
 
     Notes
     -----
-    The PBH tests run on the modes with ``Re λ ≥ -1e-12·‖A‖₁`` only, in the Schur basis of ``A``
-    (cost ``O(n³)`` once plus ``O(n²)`` per tested mode):
+    The PBH tests run on the ``k`` modes with ``Re λ ≥ -1e-12·‖A‖₁`` only, in the ordered Schur
+    basis of ``A`` (cost: one ``n x n`` Schur form plus ``O(n k²)``):
 
-    * a mode is *uncontrollable* when its left eigenspace makes an angle below ``1e-8`` rad with
-      ``range(B)ᗮ`` (columns of ``B`` normalized first, so input units do not matter);
-    * a mode is *unobservable* when its right eigenspace makes an angle below ``1e-8`` rad with the
-      null space of ``Q`` (eigenvalues of ``Q`` below ``n·ε·‖Q‖₂`` count as zero), so that
-      ``Q = diag(1e-10, 1e2)`` (kilometres beside radians) still counts every state as weighted.
+    * a mode is *uncontrollable* when its left eigenspace is within ``1e-8`` rad of ``range(B)ᗮ``
+      (an orthonormal basis of ``range(B)`` is used, so input units do not matter);
+    * a mode is *unobservable* when its right eigenspace is within ``1e-8`` rad of the null space
+      of ``Q`` (eigenvalues of ``Q`` below ``n·ε·‖Q‖₂`` count as zero), so that
+      ``Q = diag(1e-10, 1e2)`` (metres beside radians) still counts every state as weighted.
+
+    Numerically repeated eigenvalues (within ``1e-6·‖A‖₁``) are tested on their whole eigenspace,
+    so ``A = I`` with one input is reported as not stabilizable.
 
     The CARE is solved through the ``n``-dimensional stable invariant subspace ``[U₁₁; U₂₁]`` of
     the Hamiltonian ``[[A, -BR⁻¹Bᵀ], [-Q, -Aᵀ]]`` (with ``N``: ``A - BR⁻¹Nᵀ`` and ``Q - NR⁻¹Nᵀ``),
-    after a diagonal symplectic balancing by powers of two (as ``scipy.linalg.solve_continuous_are``
-    does): ``S = U₂₁ U₁₁⁻¹``. While the relative residual exceeds ``1e-13`` (at most twice), a
-    Newton–Kleinman step ``S ← S + Δ`` with ``(A - BK)ᵀΔ + Δ(A - BK) = -Res(S)`` refines it.
+    after a diagonal symplectic balancing by powers of two (Benner's, as in
+    ``scipy.linalg.solve_continuous_are``, repeated until it settles): ``S = U₂₁ U₁₁⁻¹``. While
+    the relative residual (in the original and in the balanced coordinates) exceeds
+    ``max(1e-13, 10·n·ε)``, Newton–Kleinman steps ``S ← S + Δ`` with
+    ``(A - BK)ᵀΔ + Δ(A - BK) = -Res(S)`` refine it. The first (at most two) steps reuse the
+    Hamiltonian's Schur form (``A - BK = U₁₁ T₁₁ U₁₁⁻¹`` in the balanced coordinates), about a
+    quarter of the cost of a fresh Schur form; one step suffices on well-conditioned problems. A
+    step that gains less than a factor 10 ends the refinement (the rounding floor) unless the
+    residual is still above ``1e-12``: then (an ill-conditioned ``U₁₁``) full steps with a fresh
+    Schur form of ``A - BK`` follow while each gains a factor 2, at most six steps in all. A step
+    that does not lower the residual is discarded. ``riccati_residual`` reports the outcome; far
+    above ``1e-12`` it flags a numerically ill-posed problem (e.g. ``S`` of norm ``1e17`` for a
+    barely stabilizable plant) — no exception is raised for it.
 
     Examples
     --------
@@ -153,28 +176,47 @@ def lqr(A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike, N: ArrayLike | N
     A_, B_, Q_, N_, L, Bl, Nl_ = p.A, p.B, p.Q, p.N, p.L, p.Bl, p.Nl
 
     # -- Hamiltonian Schur solve ---------------------------------------------------------------
-    G = Bl @ Bl.T
-    S, d = _care_hamiltonian_schur(p.At, G, p.Qt)
+    sol = _care_hamiltonian_schur(p.At, Bl @ Bl.T, p.Qt)
+    S, d = sol.S, sol.d
     w = 1.0 / (d[:, None] * d[None, :])
 
     # -- residual and Newton–Kleinman refinement (judged in the balanced coordinates) -----------
     K = _gain(L, Bl, S, Nl_)
     res, rel, rel_b = _residual(A_, B_, Q_, S, N_, K, w)
-    steps = 0
-    for _ in range(_MAX_NEWTON):
-        if max(rel, rel_b) <= _RESIDUAL_TARGET:
-            break
-        S_new = _newton_kleinman_step(A_ - B_ @ K, S, res, d)
-        if S_new is None:
-            break
-        K_new = _gain(L, Bl, S_new, Nl_)
-        res_new, rel_new, rel_b_new = _residual(A_, B_, Q_, S_new, N_, K_new, w)
-        if not max(rel_new, rel_b_new) < max(rel, rel_b):
-            break  # no progress: keep the better iterate
-        S, K, res, rel, rel_b = S_new, K_new, res_new, rel_new, rel_b_new
-        steps += 1
+    steps, n_cheap, cheap_ok = 0, 0, True
+    target = max(_RESIDUAL_TARGET, 10.0 * A_.shape[0] * _EPS)  # evaluating Res(S) alone costs ~n·ε
+    with np.errstate(over="ignore", invalid="ignore"):  # a diverging trial step is simply rejected
+        for _ in range(_MAX_NEWTON_HARD):
+            err = max(rel, rel_b)
+            if err <= target:
+                break
+            # cheap steps reuse the Hamiltonian's Schur form (U11, T11); full steps compute the
+            # Schur form of A - BK afresh, once the cheap ones are used up, fail or stall above 1e-12
+            cheap = cheap_ok and n_cheap < _MAX_NEWTON
+            S_new = (_newton_step_reusing_schur(sol, S, res) if cheap
+                     else _newton_kleinman_step(A_ - B_ @ K, S, res, d))
+            n_cheap += cheap
+            if S_new is None:
+                if not cheap:
+                    break
+                cheap_ok = False
+                continue
+            K_new = _gain(L, Bl, S_new, Nl_)
+            res_new, rel_new, rel_b_new = _residual(A_, B_, Q_, S_new, N_, K_new, w)
+            err_new = max(rel_new, rel_b_new)
+            if not math.isfinite(err_new):
+                err_new = math.inf
+            if err_new < err:
+                S, K, res, rel, rel_b = S_new, K_new, res_new, rel_new, rel_b_new
+                steps += 1
+            if cheap and not err_new < 0.1 * err:  # stalled: rounding floor, or U11 ill-conditioned
+                if err_new <= _RESIDUAL_ACCEPT:
+                    break
+                cheap_ok = False
+            elif not cheap and not err_new < 0.5 * err:  # full Newton stalled: rounding floor
+                break
 
-    E = np.linalg.eigvals(A_ - B_ @ K)
+    E = np.linalg.eigvals(A_ - B_ @ K).astype(complex, copy=False)
     return LQRResult(K=K, S=S, E=E, riccati_residual=float(rel),
                      method="schur+newton" if steps else "schur", newton_steps=steps)
 
@@ -189,7 +231,7 @@ def riccati_residual(A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike, S: 
 
     i.e. the residual relative to the sum of the sizes of the four terms that cancel in it
     (``tiny`` is the smallest normal double, so ``ρ = 0`` for the trivial ``Q = 0, S = 0``).
-    A backward-stable solver reaches ``ρ`` of a few ``ε`` on well-conditioned problems.
+    A backward-stable solver reaches ``ρ`` of order ``n·ε`` on well-conditioned problems.
 
     Parameters
     ----------
@@ -357,6 +399,9 @@ def _cholesky(R: np.ndarray) -> np.ndarray:
 
 
 def _bounds_vector(name: str, a: ArrayLike, allow_inf: bool) -> np.ndarray:
+    """A non-empty 1-D float array of positive bounds (``inf`` allowed when ``allow_inf``)."""
+    if np.iscomplexobj(a):
+        raise ParameterError(f"`{name}` must be a real 1-D array; got a complex array.")
     try:
         v = np.array(a, dtype=float)
     except (TypeError, ValueError) as exc:
@@ -390,19 +435,17 @@ def _check_pbh(A: np.ndarray, B: np.ndarray, Q: np.ndarray, cross: bool) -> None
     Only the k modes with Re λ ≥ -tol are tested, in the Schur basis A = Z T Zᵀ ordered so that
     they come first: T = [[T11, T12], [0, T22]]. Right eigenvectors of A for λ(T11) are Z1 y with
     T11 y = λ y; left ones are (Z1ᵀ - X Z2ᵀ)ᵀ w with wᴴ T11 = λ wᴴ, where T11 X - X T22 = -T12.
-    Isolated eigenvalues use the eigenvectors of T11 (LAPACK dgeev, O(k³) for all); a cluster of
-    numerically equal eigenvalues uses the null spaces of T11 - λI from an SVD (its geometric
-    multiplicity). Total cost O(n³) for the Schur form plus O(n k² + k³).
+    Isolated eigenvalues use the eigenvectors of T11 (LAPACK dgeev, O(k³) for all, tested at once
+    in real arithmetic); a cluster of numerically equal eigenvalues uses the null spaces of
+    T11 - λI from an SVD (its geometric multiplicity). Cost: one Schur form, O(n³), plus O(nk²).
     """
     n = A.shape[0]
-    norm_a = float(np.abs(A).sum(axis=0).max())
+    norm_a = float(_dlange("1", A))  # ‖A‖₁
     tol_re = _RE_TOL * max(norm_a, _TINY)
     T, k, wr, wi, Z, _, info = _dgees(lambda re, im: re >= -tol_re, A, compute_v=1, sort_t=1,
                                       lwork=_gees_lwork(n))
-    if info not in (0, n + 2):  # n + 2: rounding changed a selection flag; the ordering still holds
+    if info not in (0, n + 2):  # n + 2: rounding moved a reordered eigenvalue across -tol; harmless
         raise ControlDesignError(f"the Schur form of `A` could not be computed (LAPACK dgees info={info}).")
-    if info == n + 2:
-        k = int(np.count_nonzero(wr >= -tol_re))
     if k == 0:
         return
     T11, Z1 = T[:k, :k], Z[:, :k]
@@ -413,84 +456,119 @@ def _check_pbh(A: np.ndarray, B: np.ndarray, Q: np.ndarray, cross: bool) -> None
         left_rows = Z1.T - (X / scale) @ Z[:, k:].T  # (k, n): left_rows @ A = T11 @ left_rows
     else:
         left_rows = Z1.T
-    modes = _eigenspaces(T11, norm_a)  # [(λ, Y right (k, g), W left (k, g))] one per mode with Im λ ≥ 0
-    pair = "(A - B R⁻¹ Nᵀ, B)" if cross else "(A, B)"
 
-    # -- stabilizability: left eigenspaces against range(B) -------------------------------------
-    U_b = _orth(B)
-    for lam, Y, W in modes:
-        Wn = _orth(left_rows.T @ W)  # left eigenspace of A, orthonormal (n, g)
-        angle = _min_cosine(U_b, Wn)
-        if angle <= _PBH_TOL:
-            raise ControlDesignError(
-                f"{pair} must be stabilizable; mode λ = {_fmt(lam)} (Re λ ≥ 0 within {tol_re:.2g}; "
-                f"eigenvector dominated by state {_dominant(Z1 @ Y[:, 0])}) is uncontrollable: "
-                f"rank [A - λI, B] < {n} (its left eigenvector is within {angle:.2g} rad of being "
-                "orthogonal to range(`B`)). Hint: actuate that mode or remove it from the model.")
-
-    # -- detectability: right eigenspaces against null(Q) --------------------------------------
-    lam_q, U_q = np.linalg.eigh(Q)
-    U_plus = U_q[:, lam_q > n * _EPS * max(float(lam_q[-1]), 0.0)]  # orthonormal basis of range(Q)
-    qname = "((Q - N R⁻¹ Nᵀ)^{1/2}, A - B R⁻¹ Nᵀ)" if cross else "(Q^{1/2}, A)"
-    for lam, Y, W in modes:
-        V = _orth(Z1 @ Y)  # right eigenspace of A, orthonormal (n, g)
-        angle = _min_cosine(U_plus, V)
-        if angle <= _PBH_TOL:
-            dom = _dominant(V[:, 0])
-            raise ControlDesignError(
-                f"{qname} must be detectable; mode λ = {_fmt(lam)} (Re λ ≥ 0 within {tol_re:.2g}; "
-                f"eigenvector dominated by state {dom}) is unobservable from the state weight: "
-                f"rank [A - λI; Q^{{1/2}}] < {n} (its eigenvector is within {angle:.2g} rad of the null "
-                f"space of `Q`). Hint: give state {dom.split()[0]} a positive weight in `Q`.")
-
-
-def _eigenspaces(T: np.ndarray, norm_a: float) -> list[tuple[complex, np.ndarray, np.ndarray]]:
-    """Right and left eigenspaces of a small quasi-triangular T, one entry per mode with Im λ ≥ 0."""
-    k = T.shape[0]
-    wr, wi, vl, vr, info = _dgeev(T, compute_vl=1, compute_vr=1)
+    # -- eigenvectors of T11; numerically repeated eigenvalues form clusters -------------------
+    wr1, wi1, vl, vr, info = _dgeev(T11, compute_vl=1, compute_vr=1)
     if info != 0:
         raise ControlDesignError(f"the eigenvectors of the unstable modes could not be computed (info={info}).")
-    lam = wr + 1j * wi
-    cluster_tol = 1e-6 * max(norm_a, _TINY)  # defective eigenvalues split by ~ε^(1/p)‖A‖
+    lam = wr1 + 1j * wi1
+    cluster_tol = 1e-6 * max(norm_a, _TINY)  # a defective eigenvalue splits by ~ε^(1/p)‖A‖
+    near = np.abs(lam[:, None] - lam[None, :]) <= cluster_tol
+    isolated = near.sum(axis=1) == 1
+    first = np.flatnonzero(isolated & (wi1 >= 0.0))  # one column per isolated mode (Re part of a pair)
+    pair = wi1[first] > 0.0  # its imaginary part is the next column of vr, vl
+    clusters = [] if isolated.all() else _clusters(T11, lam, near, isolated, wi1, norm_a)
+
+    # -- stabilizability: left eigenvectors against range(B) -----------------------------------
+    U_b = _orth(B)
+    bad = None
+    if first.size:
+        angle = _pair_cosines(U_b, left_rows.T @ vl, first, pair)
+        j = np.flatnonzero(angle <= _PBH_TOL)
+        if j.size:
+            bad = (j[0], float(angle[j[0]]))
+    if bad is not None:
+        c = first[bad[0]]
+        lam_bad, y, angle = complex(lam[c]), vr[:, c] + (1j * vr[:, c + 1] if pair[bad[0]] else 0.0), bad[1]
+    else:
+        for lam_c, Y, W in clusters:
+            angle = _min_cosine(U_b, _orth(left_rows.T @ W))
+            if angle <= _PBH_TOL:
+                lam_bad, y, bad = lam_c, Y[:, 0], True
+                break
+    if bad is not None:
+        raise ControlDesignError(
+            f"{'(A - B R⁻¹ Nᵀ, B)' if cross else '(A, B)'} must be stabilizable; mode λ = {_fmt(lam_bad)} "
+            f"(Re λ ≥ 0 within {tol_re:.2g}; eigenvector dominated by state {_dominant(Z1 @ y)}) is "
+            f"uncontrollable: rank [A - λI, B] < {n} (its left eigenvector is within {angle:.2g} rad of "
+            "being orthogonal to range(`B`)). Hint: actuate that mode or remove it from the model.")
+
+    # -- detectability: right eigenvectors against null(Q) -------------------------------------
+    lam_q, U_q = np.linalg.eigh(Q)
+    U_plus = U_q[:, lam_q > n * _EPS * max(float(lam_q[-1]), 0.0)]  # orthonormal basis of range(Q)
+    if first.size:
+        angle = _pair_cosines(U_plus, Z1 @ vr, first, pair)
+        j = np.flatnonzero(angle <= _PBH_TOL)
+        if j.size:
+            bad = (j[0], float(angle[j[0]]))
+    if bad is not None:
+        c = first[bad[0]]
+        lam_bad, y, angle = complex(lam[c]), vr[:, c] + (1j * vr[:, c + 1] if pair[bad[0]] else 0.0), bad[1]
+    else:
+        for lam_c, Y, W in clusters:
+            angle = _min_cosine(U_plus, _orth(Z1 @ Y))
+            if angle <= _PBH_TOL:
+                lam_bad, y, bad = lam_c, Y[:, 0], True
+                break
+    if bad is not None:
+        qname = "((Q - N R⁻¹ Nᵀ)^{1/2}, A - B R⁻¹ Nᵀ)" if cross else "(Q^{1/2}, A)"
+        v = Z1 @ y
+        raise ControlDesignError(
+            f"{qname} must be detectable; mode λ = {_fmt(lam_bad)} (Re λ ≥ 0 within {tol_re:.2g}; "
+            f"eigenvector dominated by state {_dominant(v)}) is unobservable from the state weight: "
+            f"rank [A - λI; Q^{{1/2}}] < {n} (its eigenvector is within {angle:.2g} rad of the null "
+            f"space of `Q`). Hint: give state {int(np.argmax(np.abs(v)))} a positive weight in `Q`.")
+
+
+def _clusters(T, lam, near, isolated, wi, norm_a) -> list[tuple[complex, np.ndarray, np.ndarray]]:
+    """(λ, right (k, g), left (k, g)) eigenspaces of T for each cluster of numerically equal
+    eigenvalues (one per conjugate pair), from the SVD of T - λI; g is the geometric multiplicity."""
+    k = T.shape[0]
+    out = []
+    done = isolated | (wi < 0.0)
     null_tol = 10.0 * k * _EPS * max(norm_a, _TINY)
-    out, done = [], np.zeros(k, dtype=bool)
-    for j in range(k):
-        if done[j] or wi[j] < 0.0:
+    cluster_tol = 1e-6 * max(norm_a, _TINY)
+    for j in np.flatnonzero(~done):
+        if done[j]:
             continue
-        near = np.abs(lam - lam[j]) <= cluster_tol
-        near &= ~(np.abs(lam - np.conj(lam[j])) < np.abs(lam - lam[j]))  # the conjugate twin is apart
-        if np.count_nonzero(near) == 1 and wi[j] == 0.0:
-            out.append((complex(lam[j]), vr[:, j:j + 1], vl[:, j:j + 1]))
-        elif np.count_nonzero(near) == 1:
-            out.append((complex(lam[j]), (vr[:, j] + 1j * vr[:, j + 1])[:, None],
-                        (vl[:, j] + 1j * vl[:, j + 1])[:, None]))
-        else:  # numerically repeated: eigenspaces from the SVD of T - λI (geometric multiplicity g)
-            u, s, vh = np.linalg.svd(T - lam[j] * np.eye(k))
-            g = max(1, int(np.count_nonzero(s <= null_tol)))
-            out.append((complex(lam[j]), vh[k - g:].conj().T, u[:, k - g:]))
-        done |= near
-        done |= np.abs(lam - np.conj(lam[j])) <= cluster_tol
+        u, sv, vh = np.linalg.svd(T - lam[j] * np.eye(k))
+        g = max(1, int(np.count_nonzero(sv <= null_tol)))
+        out.append((complex(lam[j]), vh[k - g:].conj().T, u[:, k - g:]))
+        done |= near[j] | (np.abs(lam - np.conj(lam[j])) <= cluster_tol)
     return out
+
+
+def _pair_cosines(U: np.ndarray, V: np.ndarray, first: np.ndarray, pair: np.ndarray) -> np.ndarray:
+    """‖Uᵀ v‖ / ‖v‖ for the modes v = V[:, c] (+ i V[:, c+1] where ``pair``), c in ``first``; U is
+    real orthonormal (possibly without columns), so the sine of the angle between v and range(U)ᗮ."""
+    nv = np.einsum("ij,ij->j", V, V)
+    P = U.T @ V
+    nu = np.einsum("ij,ij->j", P, P)
+    c2 = first[pair] + 1
+    num = nu[first]
+    den = nv[first]
+    num[pair] += nu[c2]
+    den[pair] += nv[c2]
+    return np.sqrt(num / np.maximum(den, _TINY))
 
 
 def _orth(M: np.ndarray) -> np.ndarray:
     """Orthonormal basis of range(M) (rank by the usual max(shape)·ε·σ₁ rule)."""
-    if M.shape[1] == 1:
-        nrm = float(np.linalg.norm(M))
-        return M / nrm if nrm > 0.0 else M[:, :0]
-    u, s, _ = np.linalg.svd(M, full_matrices=False)
+    if np.isrealobj(M):
+        u, s, _, info = _dgesdd(M, compute_uv=1, full_matrices=0)
+        if info != 0:
+            raise ControlDesignError(f"an SVD in the PBH test failed (LAPACK dgesdd info={info}).")
+    else:
+        u, s, _ = np.linalg.svd(M, full_matrices=False)
     return u[:, s > max(M.shape) * _EPS * (s[0] if s.size else 0.0)]
 
 
 def _min_cosine(U: np.ndarray, V: np.ndarray) -> float:
     """Smallest ‖Uᴴ v‖ over unit v in range(V) (U, V orthonormal): the sine of the angle between
     range(V) and range(U)ᗮ; 0 when dim range(V) > dim range(U)."""
-    if V.shape[1] > U.shape[1] or U.shape[1] == 0:
+    if V.shape[1] > U.shape[1] or U.shape[1] == 0 or V.shape[1] == 0:
         return 0.0
-    P = U.conj().T @ V
-    if V.shape[1] == 1:
-        return float(np.linalg.norm(P))
-    return float(np.linalg.svd(P, compute_uv=False).min())
+    return float(np.linalg.svd(U.conj().T @ V, compute_uv=False).min())
 
 
 def _fmt(lam: complex) -> str:
@@ -506,12 +584,24 @@ def _dominant(v: np.ndarray) -> str:
 # ------------------------------------------------------------------------------------------------
 # numerics
 # ------------------------------------------------------------------------------------------------
-def _care_hamiltonian_schur(A: np.ndarray, G: np.ndarray, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+class _SchurSolution(NamedTuple):
+    """Output of :func:`_care_hamiltonian_schur`. In the balanced state x̃ = diag(d) x the
+    closed loop is Ã - G̃S̃ = U₁₁ T₁₁ U₁₁⁻¹, which the cheap Newton step reuses (``lu``, ``piv``:
+    LU factors of U₁₁ᵀ)."""
+
+    S: np.ndarray
+    d: np.ndarray
+    T11: np.ndarray
+    U11: np.ndarray
+    lu: np.ndarray
+    piv: np.ndarray
+
+
+def _care_hamiltonian_schur(A: np.ndarray, G: np.ndarray, Q: np.ndarray) -> _SchurSolution:
     """Stabilizing solution of AᵀS + SA - SGS + Q = 0 from the ordered Schur form of H.
 
-    Returns ``S`` and the balancing ``d`` (powers of two): the problem is solved in the state
-    x̃ = diag(d) x, where it reads (diag(d) A diag(d)⁻¹, diag(d) G diag(d), diag(d)⁻¹ Q diag(d)⁻¹),
-    and S = diag(d) S̃ diag(d).
+    The problem is solved in the balanced state x̃ = diag(d) x (``d`` powers of two), where it reads
+    (diag(d) A diag(d)⁻¹, diag(d) G diag(d), diag(d)⁻¹ Q diag(d)⁻¹); then S = diag(d) S̃ diag(d).
     """
     n = A.shape[0]
     H = np.empty((2 * n, 2 * n))
@@ -529,13 +619,13 @@ def _care_hamiltonian_schur(A: np.ndarray, G: np.ndarray, Q: np.ndarray) -> tupl
             f"part instead of {n} (closest to the imaginary axis: {_fmt(complex(wr[near], wi[near]))}); the "
             "problem is numerically on the boundary of stabilizability or detectability.")
     U11, U21 = Z[:n, :n], Z[n:, :n]
-    _, _, X, info = _dgesv(U11.T, U21.T)  # X = U11⁻ᵀ U21ᵀ = S̃ᵀ
+    lu, piv, X, info = _dgesv(U11.T, U21.T)  # X = U11⁻ᵀ U21ᵀ = S̃ᵀ (U11 itself is kept intact)
     if info != 0:
         raise ControlDesignError("the stable invariant subspace of the Hamiltonian is not a graph "
                                  "(U11 is singular); the problem is numerically ill-posed.")
     S = 0.5 * (X + X.T)
     S *= d[:, None] * d[None, :]
-    return S, d
+    return _SchurSolution(S, d, T[:n, :n], U11, lu, piv)
 
 
 def _symplectic_balance(H: np.ndarray, n: int, max_rounds: int = 8) -> np.ndarray:
@@ -583,12 +673,39 @@ def _residual(A, B, Q, S, N, K, w: np.ndarray | None = None) -> tuple[np.ndarray
     quad = SBN @ K
     res = AtS + AtS.T - quad + Q
     res = 0.5 * (res + res.T)
-    nrm = np.linalg.norm
+    nrm = _fro
     rel = float(nrm(res) / max(nrm(Q) + 2.0 * nrm(AtS) + nrm(quad), _TINY))
     if w is None:
         return res, rel, rel
     rel_b = float(nrm(res * w) / max(nrm(Q * w) + 2.0 * nrm(AtS * w) + nrm(quad * w), _TINY))
     return res, rel, rel_b
+
+
+def _fro(X: np.ndarray) -> float:
+    """Frobenius norm of a real array (what np.linalg.norm computes, without its overhead)."""
+    x = X.ravel()
+    return math.sqrt(float(np.dot(x, x)))
+
+
+def _newton_step_reusing_schur(sol: _SchurSolution, S: np.ndarray, res: np.ndarray) -> np.ndarray | None:
+    """S + Δ with (Ã - G̃S̃₀)ᵀΔ̃ + Δ̃(Ã - G̃S̃₀) = -Res̃ in the balanced coordinates, using the
+    Hamiltonian's Schur data: with V = U₁₁, Y = VᵀΔ̃V solves T₁₁ᵀY + YT₁₁ = -VᵀRes̃V (O(n³) with a
+    small constant: one dtrsyl and two LU solves, no new Schur form). Exact Newton for the first
+    step from S̃₀, a quasi-Newton step (Jacobian at S̃₀) after it; None when the solve fails."""
+    d = sol.d
+    dd = d[:, None] * d[None, :]
+    resb = res / dd
+    C = sol.U11.T @ resb @ sol.U11
+    Y, scale, info = _dtrsyl(sol.T11, sol.T11, -C, trana="T", tranb="N", isgn=1)
+    if info < 0 or not scale > 0.0:
+        return None
+    W, info = _dgetrs(sol.lu, sol.piv, Y / scale)  # V⁻ᵀ Y
+    if info != 0:
+        return None
+    D, info = _dgetrs(sol.lu, sol.piv, W.T)  # V⁻ᵀ (V⁻ᵀ Y)ᵀ = (V⁻ᵀ Y V⁻¹)ᵀ
+    if info != 0:
+        return None
+    return S + 0.5 * (D + D.T) * dd
 
 
 def _newton_kleinman_step(Ac: np.ndarray, S: np.ndarray, res: np.ndarray, d: np.ndarray) -> np.ndarray | None:

@@ -216,7 +216,7 @@ def simulate(
         F, scale = _integrator(model, model.xdot_expr, model.u_sym, grid, rtol, max_step)
         res = _call(F, x0 / scale, u_const)
         if res is None:
-            return _failed(model, grid, x0, "CVODES failed (see stderr)", start)
+            return _partial(model, model.xdot_expr, model.u_sym, u_const, grid, x0, rtol, max_step, start)
         xs = np.vstack([x0, (np.array(res["xf"]).T * scale)])
         U = np.tile(u_const, (grid.size, 1))
         return _finish(model, grid, xs, U, U, start, "constant control")
@@ -231,7 +231,7 @@ def simulate(
         F, scale = _integrator(model, rhs, ca.SX.sym("p0", 0), grid, rtol, max_step)
         res = _call(F, x0 / scale, ca.DM.zeros(0))
         if res is None:
-            return _failed(model, grid, x0, "CVODES failed (see stderr)", start)
+            return _partial(model, rhs, ca.SX.sym("p0", 0), np.zeros(0), grid, x0, rtol, max_step, start, controller)
         xs = np.vstack([x0, (np.array(res["xf"]).T * scale)])
         Uc = np.array([controller.commanded(xk) for xk in xs])
         Ua = np.array([controller(0.0, xk) for xk in xs])
@@ -272,6 +272,35 @@ def simulate(
     Uc.append(u_hold_c)
     Ua.append(u_hold_a)
     return _finish(model, grid, np.array(xs), np.array(Ua), np.array(Uc), start, "sampled controller")
+
+
+def _partial(model, rhs, p_sym, p_val, grid, x0, rtol, max_step, start, feedback=None):
+    """After a failed one-shot integration: integrate interval by interval and return what was reached."""
+    tau0 = ca.SX.sym("tau0")
+    shifted = ca.substitute(rhs, model.t_sym, model.t_sym + tau0) if model.time_varying else rhs
+    cache, xs, x = {}, [x0], x0
+    for i in range(grid.size - 1):
+        h = round(grid[i + 1] - grid[i], 9)
+        if h not in cache:
+            cache[h] = _integrator(model, shifted, ca.vertcat(p_sym, tau0), [0.0, h], rtol, max_step)
+        F, scale = cache[h]
+        res = _call(F, x / scale, np.concatenate([p_val, [grid[i]]]))
+        if res is None:
+            break
+        x = np.array(res["xf"]).ravel() * scale
+        xs.append(x)
+    xs = np.array(xs)
+    n = xs.shape[0]
+    if feedback is not None:
+        Uc = np.array([feedback.commanded(xk) for xk in xs])
+        Ua = np.array([feedback(0.0, xk) for xk in xs])
+    else:
+        Uc = Ua = np.tile(p_val, (n, 1))
+    traj = _finish(model, grid[:n], xs, Ua, Uc, start, "partial")
+    t_fail = grid[min(n, grid.size - 1)]
+    return Trajectory(t=traj.t, x=traj.x, u_applied=traj.u_applied, u_commanded=traj.u_commanded, outputs=traj.outputs,
+                      state_names=traj.state_names, input_names=traj.input_names, success=False,
+                      message=f"CVODES failed between t = {grid[n - 1]:.1f} s and {t_fail:.1f} s", wall_time=traj.wall_time)
 
 
 def _call(F, x0, p):
