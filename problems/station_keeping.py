@@ -82,7 +82,8 @@ def verdict(traj, forced, period) -> dict:
     decay = libration_decay(transient, period)
     worst = max(decay["theta_1_ratio"], decay["phi_1_ratio"])
     last = traj.t >= traj.t[-1] - 0.25 * (traj.t[-1] - traj.t[0])
-    att = float(np.degrees(np.max(np.abs(traj.x[:, 3:6] - traj.x[0, 3:6]))))  # n = 1: (Phi, Theta, Psi) at indices 3..5
+    euler = np.stack([traj.state(n) for n in ("Phi", "Theta", "Psi")], axis=1)
+    att = float(np.degrees(np.max(np.abs(euler - forced.x[0, [traj.state_names.index(n) for n in ("Phi", "Theta", "Psi")]]))))
     return {"damped_within_two_orbits": bool(worst <= DAMPED_RATIO and att <= MAX_ATTITUDE_DEG), "worst_ratio_last_quarter_to_first_orbit": worst,
             "peak_attitude_excursion_deg": att, "attitude_bounded": bool(att <= MAX_ATTITUDE_DEG),
             "transient_decay": decay,

@@ -15,7 +15,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from scipy.integrate import quad, simpson
 
-from tether_ocp.errors import ControlDesignError, ParameterError, ShapeError
+from tether_ocp.errors import ParameterError, ShapeError
 from tether_ocp.finite_horizon import FiniteHorizonLQ, finite_horizon_lq
 
 
@@ -45,7 +45,7 @@ def _random_system(n: int, m: int, seed: int):
 
 # ---------------------------------------------------------------- closed forms and limits
 def test_terminal_weight_equal_to_care_solution_gives_constant_riccati():
-    # S_f = S∞ makes Δ(t_f) = 0, hence S(t) ≡ S∞ (to the roundoff of S∞'s own CARE residual)
+    # S∞ is a fixed point of the Riccati flow: S_f = S∞ gives S(t) ≡ S∞ (to roundoff)
     S_inf = scipy.linalg.solve_continuous_are(A3, B3, Q3, R3)
     lq = finite_horizon_lq(A3, B3, Q3, R3, S_f=S_inf, z_f=np.zeros(3), t_f=50.0)
     assert lq.method == "exact"
@@ -53,7 +53,7 @@ def test_terminal_weight_equal_to_care_solution_gives_constant_riccati():
     assert _rel(lq.S([0.3, 17.77, 49.9]), np.broadcast_to(S_inf, (3, 3, 3))) < 1e-12
     K_inf = np.linalg.solve(R3, B3.T @ S_inf)
     assert _rel(lq.gain(0.0), K_inf) < 1e-12
-    assert np.max(np.abs(lq.s_grid)) == 0.0 and np.max(np.abs(lq.k_grid)) == 0.0
+    assert np.max(np.abs(lq.s_grid)) == 0.0 and np.max(np.abs(lq.k_grid)) == 0.0  # z_f = 0, z_r = 0
 
 
 def test_gain_tends_to_lqr_gain_as_horizon_grows():
@@ -91,7 +91,7 @@ def test_scalar_riccati_closed_form(a, s_f, method):
     z_f = 0.7
     lq = finite_horizon_lq([[a]], [[b]], [[q]], [[r]], S_f=[[s_f]], z_f=[z_f], t_f=t_f, method=method, grid_step=0.25)
     t = np.array([0.0, 0.1, 1.234, 2.5, 2.99, 3.0])
-    tol = 1e-10 if method == "exact" else 1e-8  # "ode": Radau at rtol 1e-11 (dense output ~1e-9)
+    tol = 1e-13 if method == "exact" else 1e-8  # exact: roundoff (observed 1e-15); ode: Radau rtol 1e-10
     assert _rel(lq.S(t)[:, 0, 0], S_exact(t)) < tol
     assert _rel(lq.S_grid[:, 0, 0], S_exact(lq.t)) < tol
     # s(τ) = s_f exp(∫_0^τ (a − g S) dρ) for z_r = 0 (homogeneous Eq. 23), by adaptive quadrature
@@ -273,7 +273,7 @@ def test_exact_and_ode_methods_agree_on_random_6_state_system():
     ex = finite_horizon_lq(A, B, Q, R, method="exact", **kw)
     od = finite_horizon_lq(A, B, Q, R, method="ode", **kw)
     assert (ex.method, od.method) == ("exact", "ode") and od.success
-    # Radau at rtol 1e-11 on the grid; its dense output between steps is ~1e-9
+    # Radau at rtol 1e-10 (observed 1e-11..1e-10 on the grid and in its dense output)
     assert _rel(od.S_grid, ex.S_grid) < 1e-8 and _rel(od.s_grid, ex.s_grid) < 1e-8
     assert _rel(od.c_grid, ex.c_grid) < 1e-8
     t_off = np.array([0.037, 1.55, 2.999])
@@ -301,16 +301,21 @@ def test_callable_reference():
     assert _rel(ex.simulate_linear(x0)[0], od.simulate_linear(x0)[0]) < 1e-8
 
 
-def test_auto_falls_back_to_ode_without_stabilizing_solution():
-    # an uncontrollable unstable mode: no stabilizing CARE solution, but the finite horizon is fine
+@pytest.mark.parametrize("method", ["auto", "ode"])
+def test_no_stabilizing_solution_needed(method):
+    # an uncontrollable unstable mode: the algebraic Riccati equation has no stabilizing solution,
+    # but the finite-horizon problem is well posed (the flow map never uses S∞)
     A = np.diag([0.5, -1.0])
     B = np.array([[0.0], [1.0]])
-    lq = finite_horizon_lq(A, B, np.eye(2), [[1.0]], S_f=np.eye(2), z_f=[1.0, 0.0], t_f=2.0)
-    assert lq.method == "ode" and lq.success
-    # the uncontrolled mode decouples: dS11/dτ = 2·0.5·S11 + 1, S11(0) = 1 → S11 = 2e^{τ} − 1
-    assert abs(lq.S(0.0)[0, 0] - (2 * np.exp(2.0) - 1)) < 1e-8 * np.exp(2.0)
-    with pytest.raises(ControlDesignError, match=r"`method`='exact' needs the stabilizing solution"):
-        finite_horizon_lq(A, B, np.eye(2), [[1.0]], S_f=np.eye(2), z_f=[1.0, 0.0], t_f=2.0, method="exact")
+    with pytest.raises((np.linalg.LinAlgError, ValueError)):
+        scipy.linalg.solve_continuous_are(A, B, np.eye(2), [[1.0]])
+    lq = finite_horizon_lq(A, B, np.eye(2), [[1.0]], S_f=np.eye(2), z_f=[1.0, 0.0], t_f=2.0, method=method)
+    assert lq.method == ("exact" if method == "auto" else "ode") and lq.success
+    # the uncontrolled mode decouples: dS11/dτ = 2·0.5·S11 + 1, S11(0) = 1 → S11 = 2e^{τ} − 1;
+    # s1 obeys ds1/dτ = 0.5 s1, s1(0) = 1 → s1 = e^{τ/2}
+    tol = 1e-12 if method == "auto" else 1e-8
+    assert abs(lq.S(0.0)[0, 0] - (2 * np.exp(2.0) - 1)) < tol * np.exp(2.0)
+    assert abs(lq.s(0.0)[0] - np.exp(1.0)) < tol * np.exp(1.0)
 
 
 # ---------------------------------------------------------------- bad input
@@ -345,6 +350,14 @@ def test_bad_input_raises(change, error, match):
     A, B, Q, R = kw.pop("A"), kw.pop("B"), kw.pop("Q"), kw.pop("R")
     with pytest.raises(error, match=match):
         finite_horizon_lq(A, B, Q, R, **kw)
+
+
+def test_every_argument_is_documented():
+    import inspect
+
+    doc = finite_horizon_lq.__doc__
+    for name in inspect.signature(finite_horizon_lq).parameters:
+        assert f"\n    {name} :" in doc, name
 
 
 def test_evaluation_outside_horizon_raises():

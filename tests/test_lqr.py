@@ -110,6 +110,61 @@ def test_agrees_with_scipy_on_random_systems(n, cross):
     assert res.E.real.max() < 0.0
 
 
+def tether_like(n: int, m: int, seed: int):
+    """Lightly damped oscillators (ζ ≤ 0.05, ω from 1e-3 to 1 rad/s), two of them unstable, plus
+    an unstable real mode, in mixed coordinates; Bryson-like Q over four decades (as bench/lqr.py)."""
+    rng = np.random.default_rng(seed)
+    blocks = []
+    for i in range(n // 2 - 1):
+        w = float(np.exp(rng.uniform(np.log(1e-3), 0.0)))
+        sigma = -rng.uniform(1e-3, 5e-2) * w if i >= 2 else rng.uniform(0.01, 0.1) * w
+        blocks.append(np.array([[sigma, w], [-w, sigma]]))
+    blocks.append(np.diag([5e-3, -0.5]))
+    U1, _ = np.linalg.qr(rng.standard_normal((n, n)))
+    T = U1 @ np.diag(np.exp(rng.uniform(-1.0, 1.0, n)))
+    A = T @ sla.block_diag(*blocks) @ np.linalg.inv(T)
+    B = rng.standard_normal((n, m)) / math.sqrt(n)
+    Q = np.diag(10.0 ** rng.uniform(-2.0, 2.0, n))
+    return A, B, Q, np.eye(m)
+
+
+@pytest.mark.parametrize("n", [12, 24])
+def test_lightly_damped_system_is_refined(n):
+    # slow, lightly damped modes put Hamiltonian eigenvalues near the imaginary axis: the Schur
+    # solution alone has a residual of ~1e-11 here, and Newton–Kleinman must bring it under 1e-12
+    A, B, Q, R = tether_like(n, 3, seed=n)
+    res = lqr(A, B, Q, R)
+    X = sla.solve_continuous_are(A, B, Q, R)
+    assert res.method == "schur+newton" and 1 <= res.newton_steps <= 2
+    assert res.riccati_residual <= RESIDUAL_TOL
+    assert riccati_residual(A, B, Q, R, res.S) <= riccati_residual(A, B, Q, R, X)
+    # forward agreement limited by scipy's own residual (~1e-11) times the conditioning
+    np.testing.assert_allclose(res.S, X, rtol=0, atol=1e-6 * np.abs(X).max())
+    assert res.E.real.max() < 0.0
+
+
+def test_ill_conditioned_single_input_plant():
+    # 24 states, 12 of them unstable, one input: ‖S‖ ≈ 1e9, cond(U11) ≈ 1e9. The cheap refinement
+    # stalls and full Newton steps take over; scipy alone stays near 2e-7 here. Tolerances are
+    # 10-100x above the values seen, since such residuals move with the BLAS's summation order.
+    A, B, Q, R, _ = random_system(24, 1, seed=4)
+    res = lqr(A, B, Q, R)
+    X = sla.solve_continuous_are(A, B, Q, R)
+    assert res.newton_steps >= 2
+    assert res.riccati_residual <= 1e-10
+    assert res.riccati_residual <= 1e-2 * riccati_residual(A, B, Q, R, X)
+    assert res.E.real.max() < 0.0
+
+
+def test_zero_state_weight_on_stable_plant():
+    # Q = 0 and A Hurwitz: doing nothing is optimal, S = 0, K = 0, E = eig(A)
+    A = np.array([[-1.0, 2.0], [0.0, -3.0]])
+    K, S, E = lqr(A, [[0.0], [1.0]], np.zeros((2, 2)), [[1.0]])
+    np.testing.assert_allclose(S, 0.0, atol=1e-15)
+    np.testing.assert_allclose(K, 0.0, atol=1e-15)
+    np.testing.assert_allclose(np.sort(E.real), [-3.0, -1.0], rtol=1e-14)
+
+
 def test_state_scaling_invariance():
     # Kilometres beside radians: x = D x̃ maps (A, B, Q) to (D⁻¹AD, D⁻¹B, DQD) and S to DSD.
     # Balancing must keep the residual at the ε level even for a 1e8 spread of units.
@@ -231,7 +286,7 @@ def test_joint_weight_not_psd():
 def test_not_stabilizable_real_mode():
     # state 0 is unstable (λ = 1) and B reaches only state 1
     with pytest.raises(ControlDesignError,
-                       match=r"\(A, B\) must be stabilizable; mode λ = 1\+0j .*dominated by state 0 .*uncontrollable"):
+                       match=r"\(A, B\) must be stabilizable; mode λ = 1\+0j .*uncontrollable.*dominated by state 0 "):
         lqr(np.diag([1.0, -1.0]), [[0.0], [1.0]], np.eye(2), [[1.0]])
 
 
@@ -272,6 +327,19 @@ def test_repeated_eigenvalue_needs_as_many_inputs(B, ok):
             lqr(np.eye(2), B, np.eye(2), [[1.0]])
 
 
+@pytest.mark.parametrize("m, ok", [(1, False), (2, True)])
+def test_repeated_complex_eigenvalue(m, ok):
+    # two identical unstable oscillators (0.1 ± i, each twice): one input cannot steer both
+    osc = np.array([[0.1, 1.0], [-1.0, 0.1]])
+    A = sla.block_diag(osc, osc)
+    B = np.random.default_rng(5).standard_normal((4, m))
+    if ok:
+        assert lqr(A, B, np.eye(4), np.eye(m)).riccati_residual <= RESIDUAL_TOL
+    else:
+        with pytest.raises(ControlDesignError, match=r"stabilizable; mode λ = 0\.1\+1j"):
+            lqr(A, B, np.eye(4), np.eye(m))
+
+
 def test_defective_eigenvalue():
     # double integrator: λ = 0 is defective (one eigenvector, e₀); pushing on the velocity
     # controls it, pushing on the position does not
@@ -289,14 +357,14 @@ def test_uncontrollable_stable_mode_is_accepted():
 def test_not_detectable():
     # state 0 is unstable and carries no weight: the optimal cost would ignore it
     with pytest.raises(ControlDesignError,
-                       match=r"\(Q\^\{1/2\}, A\) must be detectable; mode λ = 1\+0j .*state 0 .*unobservable"):
+                       match=r"\(Q\^\{1/2\}, A\) must be detectable; mode λ = 1\+0j .*unobservable.*dominated by state 0 "):
         lqr(np.diag([1.0, -1.0]), np.eye(2), np.diag([0.0, 1.0]), np.eye(2))
 
 
 def test_unobservable_stable_mode_is_accepted():
     res = lqr(np.diag([-1.0, 1.0]), np.eye(2), np.diag([0.0, 1.0]), np.eye(2))
     assert res.riccati_residual <= RESIDUAL_TOL
-    assert res.S[0, 0] == 0.0 or abs(res.S[0, 0]) < 1e-15
+    assert abs(res.S[0, 0]) < 1e-15  # the unweighted, stable, decoupled state costs nothing
 
 
 def test_poorly_scaled_weights_still_detectable():

@@ -5,6 +5,7 @@ import json
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
@@ -71,3 +72,22 @@ def test_study_tether_convergence(results):
     assert [c["n_segments"] for c in s["cases"]] == list(mod.QUICK.n_values)
     assert all(c["equilibrium_success"] for c in s["cases"])
     assert (out / "table.md").exists() and (out / "convergence.png").stat().st_size > 10_000
+
+
+def test_study_station_keeping(results):
+    mod = load("station_keeping")
+    mod.main(mod.QUICK)
+    s = json.loads((results / "station_keeping" / "summary.json").read_text())
+    runs = s["runs"]
+    assert {(r["preset"], r["control"]) for r in runs} >= {("faithful", "aero"), ("faithful", "thrust"), ("faithful", "none")}
+    for r in runs:
+        if r["control"] != "none":
+            assert r["simulation_success"] and "Q_diag" in r["weights"] and "R_diag" in r["weights"]
+            assert all(e["re"] < 0 for e in r["closed_loop_eigenvalues"])
+            assert "damped_within_two_orbits" in r["verdict"] and "worst_ratio_last_quarter_to_first_orbit" in r["verdict"]
+            assert {"peak_deviation", "peak_control", "control_effort", "libration_decay", "settling_time_s"} <= set(r["metrics"])
+    sat = [r for r in runs if r.get("variant")]
+    assert sat and all(abs(v) <= np.radians(20.0) + 1e-9 for v in sat[0]["metrics"]["peak_control"].values())  # JSON keeps 10 digits
+    assert s["weight_sweep"] and s["finding"]
+    for f in ("in_plane.png", "out_of_plane.png", "pitch.png", "yaw.png", "tether_longitudinal.png", "control_activity.png", "weight_tradeoff.png"):
+        assert (results / "station_keeping" / f).stat().st_size > 10_000

@@ -1,4 +1,5 @@
-"""Infinite-horizon continuous-time LQR: ``A, B, Q, R`` (and a cross weight ``N``) in; the gain ``K``, the stabilizing Riccati solution ``S`` and the closed-loop eigenvalues ``E`` out.
+"""Infinite-horizon continuous-time LQR: ``A, B, Q, R`` (and a cross weight ``N``) in; the gain
+``K``, the stabilizing Riccati solution ``S`` and the closed-loop eigenvalues ``E`` out.
 
 The problem is python-control's: minimize ``J = ∫ (xᵀQx + uᵀRu + 2xᵀNu) dt`` subject to
 ``ẋ = Ax + Bu``; the optimal law is ``u = -K x`` with ``K = R⁻¹(BᵀS + Nᵀ)``, where ``S`` is the
@@ -441,7 +442,7 @@ def _check_pbh(A: np.ndarray, B: np.ndarray, Q: np.ndarray, cross: bool) -> None
     """
     n = A.shape[0]
     norm_a = float(_dlange("1", A))  # ‖A‖₁
-    tol_re = _RE_TOL * max(norm_a, _TINY)
+    tol_re = _RE_TOL * norm_a
     T, k, wr, wi, Z, _, info = _dgees(lambda re, im: re >= -tol_re, A, compute_v=1, sort_t=1,
                                       lwork=_gees_lwork(n))
     if info not in (0, n + 2):  # n + 2: rounding moved a reordered eigenvalue across -tol; harmless
@@ -489,9 +490,10 @@ def _check_pbh(A: np.ndarray, B: np.ndarray, Q: np.ndarray, cross: bool) -> None
     if bad is not None:
         raise ControlDesignError(
             f"{'(A - B R⁻¹ Nᵀ, B)' if cross else '(A, B)'} must be stabilizable; mode λ = {_fmt(lam_bad)} "
-            f"(Re λ ≥ 0 within {tol_re:.2g}; eigenvector dominated by state {_dominant(Z1 @ y)}) is "
-            f"uncontrollable: rank [A - λI, B] < {n} (its left eigenvector is within {angle:.2g} rad of "
-            "being orthogonal to range(`B`)). Hint: actuate that mode or remove it from the model.")
+            f"(Re λ ≥ 0 up to 1e-12·‖A‖₁) is uncontrollable: rank [A - λI, B] < {n}, its left "
+            f"eigenvector being within {angle:.2g} rad of orthogonal to range(`B`). The mode's "
+            f"eigenvector is dominated by state {_dominant(Z1 @ y)}. "
+            "Hint: actuate that mode or remove it from the model.")
 
     # -- detectability: right eigenvectors against null(Q) -------------------------------------
     lam_q, U_q = np.linalg.eigh(Q)
@@ -512,12 +514,15 @@ def _check_pbh(A: np.ndarray, B: np.ndarray, Q: np.ndarray, cross: bool) -> None
                 break
     if bad is not None:
         qname = "((Q - N R⁻¹ Nᵀ)^{1/2}, A - B R⁻¹ Nᵀ)" if cross else "(Q^{1/2}, A)"
+        rank = "[A - B R⁻¹ Nᵀ - λI; (Q - N R⁻¹ Nᵀ)^{1/2}]" if cross else "[A - λI; Q^{1/2}]"
         v = Z1 @ y
+        i = int(np.argmax(np.abs(v)))
+        hint = f"give state {i} more weight in `Q` or less in `N`" if cross else f"give state {i} a positive weight in `Q`"
         raise ControlDesignError(
-            f"{qname} must be detectable; mode λ = {_fmt(lam_bad)} (Re λ ≥ 0 within {tol_re:.2g}; "
-            f"eigenvector dominated by state {_dominant(v)}) is unobservable from the state weight: "
-            f"rank [A - λI; Q^{{1/2}}] < {n} (its eigenvector is within {angle:.2g} rad of the null "
-            f"space of `Q`). Hint: give state {int(np.argmax(np.abs(v)))} a positive weight in `Q`.")
+            f"{qname} must be detectable; mode λ = {_fmt(lam_bad)} (Re λ ≥ 0 up to 1e-12·‖A‖₁) is "
+            f"unobservable from the state weight: rank {rank} < {n}, its eigenvector being within "
+            f"{angle:.2g} rad of the null space of the weight. The eigenvector is dominated by state "
+            f"{_dominant(v)}. Hint: {hint}.")
 
 
 def _clusters(T, lam, near, isolated, wi, norm_a) -> list[tuple[complex, np.ndarray, np.ndarray]]:
@@ -578,7 +583,7 @@ def _fmt(lam: complex) -> str:
 def _dominant(v: np.ndarray) -> str:
     a = np.abs(v)
     i = int(np.argmax(a))
-    return f"{i} (|v[{i}]| = {a[i] / max(float(np.linalg.norm(a)), _TINY):.3f} of the unit eigenvector)"
+    return f"{i} (|v[{i}]| = {a[i] / max(float(np.linalg.norm(a)), _TINY):.3f} for ‖v‖ = 1)"
 
 
 # ------------------------------------------------------------------------------------------------

@@ -43,6 +43,7 @@ from numpy.typing import ArrayLike
 from ._checks import as_matrix, check_finite, check_square, check_symmetric_pd, check_symmetric_psd
 from .errors import ControlDesignError, ParameterError, ShapeError
 
+SHIFT = [False]
 __all__ = ["discretize_zoh", "discretize_cost", "MPCStep", "LinearMPC"]
 
 Reference = Callable[[float], tuple[ArrayLike | None, ArrayLike | None]]
@@ -427,6 +428,13 @@ class LinearMPC:
             lo.append(np.tile(x_lo[xi] - x_eq[xi], horizon))
             hi.append(np.tile(x_hi[xi] - x_eq[xi], horizon))
         Acon = sp.vstack(rows, format="csc")
+        self._dual_blocks = [(0, n)]
+        self._block_len = {0: horizon + 1}
+        if ui.size:
+            self._dual_blocks.append((nx, ui.size)); self._block_len[nx] = horizon
+        if xi.size:
+            o = nx + horizon * ui.size
+            self._dual_blocks.append((o, xi.size)); self._block_len[o] = horizon
         self._l, self._u = np.concatenate(lo), np.concatenate(hi)
         self._q = np.zeros(nx + nu)
         self._solver = osqp.OSQP()
@@ -445,6 +453,7 @@ class LinearMPC:
         self._times: list[float] = []
         self._plan_u: np.ndarray | None = None  # absolute inputs of the last successful plan
         self._plan_age = 0
+        self._last = None
         self._solver.warm_start(x=np.zeros(self._nx + self._nu), y=np.zeros(self._l.size))
 
     @property
@@ -518,6 +527,8 @@ class LinearMPC:
                 upd["q"] = self._q
                 self._q_is_zero = True
         self._solver.update(**upd)
+        if SHIFT[0] and self._last is not None:
+            self._solver.warm_start(x=self._shift_primal(self._last[0]), y=self._shift_dual(self._last[1]))
         res = self._solver.solve(raise_error=False)
         status = str(res.info.status)
         success = int(res.info.status_val) == int(osqp.SolverStatus.OSQP_SOLVED)
@@ -531,6 +542,7 @@ class LinearMPC:
             u = pred_u[0].copy()
             cost = self._cost(dX, dU, r, s)
             self._plan_u, self._plan_age = pred_u, 0
+            self._last = (res.x.copy(), res.y.copy())
         else:
             pred_x = np.full((N + 1, n), np.nan)
             pred_u = np.full((N, m), np.nan)
@@ -551,13 +563,27 @@ class LinearMPC:
         self._times.append(math.nan)
         return out
 
+    def _shift_primal(self, z):
+        n, m, N = self.n_states, self.n_inputs, self.horizon
+        X = z[: self._nx].reshape(N + 1, n); U = z[self._nx:].reshape(N, m)
+        Xs = np.empty_like(X); Us = np.empty_like(U)
+        Xs[:-1] = X[1:]; Us[:-1] = U[1:]; Us[-1] = U[-1]
+        Xs[-1] = self.Ad @ X[-1] + self.Bd @ U[-1]
+        return np.concatenate([Xs.ravel(), Us.ravel()])
+
+    def _shift_dual(self, y):
+        out = y.copy()
+        for lo, size in self._dual_blocks:
+            Y = out[lo : lo + size * self._block_len[lo]].reshape(-1, size)
+            Y[:-1] = Y[1:].copy()
+        return out
+
     def _cost(self, dX: np.ndarray, dU: np.ndarray, r: np.ndarray | None, s: np.ndarray | None) -> float:
         ex = dX if r is None else dX - r
         eu = dU if s is None else dU - s
         e = ex[:-1]
-        J = np.einsum("ki,ij,kj->", e, self.Q, e) + 2.0 * np.einsum("ki,ij,kj->", e, self.N, eu)
-        J += np.einsum("ki,ij,kj->", eu, self.R, eu) + ex[-1] @ self.terminal_cost @ ex[-1]
-        return float(J)
+        J = np.sum((e @ self.Q) * e) + 2.0 * np.sum((e @ self.N) * eu) + np.sum((eu @ self.R) * eu)
+        return float(J + ex[-1] @ self.terminal_cost @ ex[-1])
 
     # ------------------------------------------------------------ as a simulation controller
     def __call__(self, t: float, x: np.ndarray) -> np.ndarray:
