@@ -369,3 +369,32 @@ def test_evaluation_outside_horizon_raises():
         lq.S([2.0, 4.5])
     with pytest.raises(ShapeError, match=r"`x0` must have shape \(3,\)"):
         lq.cost(np.zeros(2))
+
+
+# ---------------------------------------------------------------------------------------------
+# polynomial-reference tracking (exact, augmented) against the callable-reference solution
+def test_polynomial_tracking_matches_callable_reference():
+    from tether_ocp.finite_horizon import polynomial_tracking_lq
+
+    A = np.array([[0.0, 1.0], [-1.0, -0.1]])
+    B = np.array([[0.0], [1.0]])
+    Q, R = np.diag([10.0, 1.0]), np.array([[0.5]])
+    S_f, z_f, t_f = np.diag([100.0, 10.0]), np.array([1.0, 0.0]), 5.0
+    coeffs = np.stack([0 * z_f, 0 * z_f, 3 * z_f, -2 * z_f])  # smoothstep from 0 to z_f
+    z_r = lambda t: z_f * (3 * (t / t_f) ** 2 - 2 * (t / t_f) ** 3)  # noqa: E731
+    poly = polynomial_tracking_lq(A, B, Q, R, S_f=S_f, z_f=z_f, t_f=t_f, z_r_coeffs=coeffs, grid_step=0.05)
+    ref = finite_horizon_lq(A, B, Q, R, S_f=S_f, z_f=z_f, t_f=t_f, z_r=z_r, grid_step=0.05)
+    x0 = np.array([0.2, -0.1])
+    assert poly.cost(x0) == pytest.approx(ref.cost(x0), rel=1e-6)
+    for t in (0.0, 1.3, 4.9):
+        i = int(np.argmin(np.abs(poly.t - t)))
+        assert np.allclose(poly.K_grid[i], ref.gain(poly.t[i]), rtol=1e-8, atol=1e-10)
+        assert np.allclose(poly.k_grid[i], ref.feedforward(poly.t[i]), rtol=1e-6, atol=1e-9)
+
+
+def test_polynomial_tracking_bad_coefficients():
+    from tether_ocp.finite_horizon import polynomial_tracking_lq
+
+    with pytest.raises(ShapeError, match="z_r_coeffs"):
+        polynomial_tracking_lq(np.eye(2), np.ones((2, 1)), np.eye(2), np.eye(1), S_f=np.eye(2), z_f=np.zeros(2), t_f=1.0,
+                               z_r_coeffs=np.zeros((3, 3)))

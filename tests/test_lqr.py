@@ -156,6 +156,32 @@ def test_ill_conditioned_single_input_plant():
     assert res.E.real.max() < 0.0
 
 
+def nearly_uncontrollable(k: int, eps: float):
+    """k unstable modes 1, 1.1, ... that one input reaches through entries eps (mode 0 through 1):
+    the PBH angles are ~eps (> 1e-8, so the pair is stabilizable), but ‖S‖ grows like eps^-(2k-2)."""
+    lam = np.concatenate([1.0 + 0.1 * np.arange(k), [-1.0, -2.0]])
+    B = np.ones((k + 2, 1))
+    B[1:k] = eps
+    return np.diag(lam), B, np.eye(k + 2), np.eye(1)
+
+
+def test_fallback_to_qz_when_schur_does_not_stabilize():
+    # ‖S‖ ≈ 1e18: the Hamiltonian's U11 is singular to working precision and its S does not
+    # stabilize; scipy's QZ solution (residual ~4e-6) does, and Newton–Kleinman refines it.
+    A, B, Q, R = nearly_uncontrollable(3, 1e-6)
+    res = lqr(A, B, Q, R)
+    assert res.method == "qz+newton"
+    assert res.E.real.max() < 0.0
+    assert res.riccati_residual <= 1e-10  # ~1e-13 seen; residuals of such problems move with rounding
+
+
+def test_numerically_ill_posed_problem_raises():
+    # ‖S‖ far beyond 1/ε: no solver finds a stabilizing S (scipy raises LinAlgError); lqr says why
+    A, B, Q, R = nearly_uncontrollable(6, 1e-5)
+    with pytest.raises(ControlDesignError, match=r"numerically ill-posed: neither .* stabilizes A - BK .*λ = 1\.1\+0j"):
+        lqr(A, B, Q, R)
+
+
 def test_zero_state_weight_on_stable_plant():
     # Q = 0 and A Hurwitz: doing nothing is optimal, S = 0, K = 0, E = eig(A)
     A = np.array([[-1.0, 2.0], [0.0, -3.0]])
@@ -357,7 +383,8 @@ def test_uncontrollable_stable_mode_is_accepted():
 def test_not_detectable():
     # state 0 is unstable and carries no weight: the optimal cost would ignore it
     with pytest.raises(ControlDesignError,
-                       match=r"\(Q\^\{1/2\}, A\) must be detectable; mode λ = 1\+0j .*unobservable.*dominated by state 0 "):
+                       match=r"\(Q\^\{1/2\}, A\) must be detectable; mode λ = 1\+0j "
+                             r".*unobservable.*dominated by state 0 "):
         lqr(np.diag([1.0, -1.0]), np.eye(2), np.diag([0.0, 1.0]), np.eye(2))
 
 
@@ -377,7 +404,8 @@ def test_poorly_scaled_weights_still_detectable():
 def test_not_detectable_with_cross_term():
     # scalar a = b = q = r = 1, N = 1: cost (x + u)², A - BR⁻¹Nᵀ = 0, Q - NR⁻¹Nᵀ = 0:
     # u = -x costs nothing and leaves the marginal mode λ = 0 unobservable
-    with pytest.raises(ControlDesignError, match=r"\(\(Q - N R⁻¹ Nᵀ\)\^\{1/2\}, A - B R⁻¹ Nᵀ\) must be detectable"):
+    with pytest.raises(ControlDesignError,
+                       match=r"\(\(Q - N R⁻¹ Nᵀ\)\^\{1/2\}, A - B R⁻¹ Nᵀ\) must be detectable"):
         lqr(1.0, 1.0, 1.0, 1.0, 1.0)
 
 

@@ -91,3 +91,18 @@ def test_study_station_keeping(results):
     assert s["weight_sweep"] and s["finding"]
     for f in ("in_plane.png", "out_of_plane.png", "pitch.png", "yaw.png", "tether_longitudinal.png", "control_activity.png", "weight_tradeoff.png"):
         assert (results / "station_keeping" / f).stat().st_size > 10_000
+
+
+def test_study_maneuvers(results):
+    mod = load("maneuvers")
+    mod.main(mod.QUICK)
+    out = results / "maneuvers"
+    s = json.loads((out / "summary.json").read_text())
+    assert s["runs"] and s["terminal_vs_tracking"]
+    for r in s["runs"]:
+        assert {"S_f_diag", "Q_diag", "R_diag", "how"} <= set(r["weights"])
+        assert "u" in r["trim"] and "within_default_limits" in r["trim"]
+        if r["simulation_success"]:
+            assert {"theta_1", "phi_1"} <= set(r["miss_at_t_f_deg"]) and "reproduced" in r["forward_then_rearward"]
+            assert r["peak_control"] and r["peak_attitude_deg"] and np.isfinite(r["cost_nonlinear"])
+    assert (out / "table.md").exists() and (out / "maneuver_1.png").stat().st_size > 10_000

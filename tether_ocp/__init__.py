@@ -9,6 +9,8 @@ from .errors import ControlDesignError, ParameterError, ShapeError, SolverError,
 from .linearization import LinearSystem, Mode, controllability, linearize, modal_analysis, simulate_linear
 from .model import OUTPUT_NAMES, TetherModel, build_model
 from .params import AeroCoefficients, OrbitParams, SystemParams, TetherParams, VehicleParams, paper_1994, paper_1994_calibrated
-from .simulation import ActuatorLimits, StateFeedback, Trajectory, simulate
+from .simulation import ActuatorLimits, StateFeedback, TimeVaryingFeedback, Trajectory, simulate
 
 __version__ = "0.1.0"
+from .finite_horizon import FiniteHorizonLQ, PolynomialTrackingLQ, finite_horizon_lq, polynomial_tracking_lq
+from .lqr import LQRResult, bryson, lqr

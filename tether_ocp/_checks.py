@@ -22,8 +22,10 @@ def check_finite(name: str, a: np.ndarray) -> np.ndarray:
 
 def as_matrix(name: str, a, shape: tuple[int | None, int | None] | None = None) -> np.ndarray:
     """Convert `a` to a finite 2-D float array, optionally of a given shape (None = any)."""
+    if np.iscomplexobj(a) and np.any(np.imag(a) != 0):
+        raise ParameterError(f"`{name}` must be real; got a complex array with nonzero imaginary parts.")
     try:
-        m = np.array(a, dtype=float)
+        m = np.array(np.real(a) if np.iscomplexobj(a) else a, dtype=float)
     except (TypeError, ValueError) as exc:
         raise ParameterError(f"`{name}` must be a real 2-D array; got {type(a).__name__}.") from exc
     if m.ndim == 0:
@@ -46,26 +48,35 @@ def check_square(name: str, a: np.ndarray, n: int | None = None) -> np.ndarray:
 
 
 def _symmetry_error(a: np.ndarray) -> float:
-    return float(np.max(np.abs(a - a.T)) / max(1.0, float(np.max(np.abs(a)))))
+    big = float(np.max(np.abs(a))) if a.size else 0.0
+    return float(np.max(np.abs(a - a.T)) / big) if big > 0 else 0.0
 
 
 def check_symmetric_psd(name: str, a: np.ndarray, tol: float = 1e-10) -> np.ndarray:
     """Raise unless `a` is symmetric positive semidefinite (relative tolerance `tol`); return its symmetric part."""
-    check_square(name, a)
-    if _symmetry_error(a) > tol:
-        raise ParameterError(f"`{name}` must be symmetric; max |a - a^T| relative = {_symmetry_error(a):.3g}.")
-    s = 0.5 * (a + a.T)
-    lam = np.linalg.eigvalsh(s) if s.size else np.zeros(0)
-    scale = max(1.0, float(np.max(np.abs(lam)))) if lam.size else 1.0
-    if lam.size and lam.min() < -tol * scale:
+    s, lam = _sym_eig(name, a, tol)
+    if lam.size and lam.min() < -tol * _scale(lam):
         raise ParameterError(f"`{name}` must be positive semidefinite; its smallest eigenvalue is {lam.min():.6g}.")
     return s
 
 
+def _scale(lam: np.ndarray) -> float:
+    # relative to the matrix's own size (so a uniformly tiny weight such as 1e-13 I is still definite)
+    big = float(np.max(np.abs(lam))) if lam.size else 0.0
+    return big if big > 0 else 1.0
+
+
+def _sym_eig(name: str, a: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
+    check_square(name, a)
+    if _symmetry_error(a) > tol:
+        raise ParameterError(f"`{name}` must be symmetric; max |a - a^T| relative = {_symmetry_error(a):.3g}.")
+    s = 0.5 * (a + a.T)
+    return s, (np.linalg.eigvalsh(s) if s.size else np.zeros(0))
+
+
 def check_symmetric_pd(name: str, a: np.ndarray, tol: float = 1e-12) -> np.ndarray:
-    """Raise unless `a` is symmetric positive definite; return its symmetric part."""
-    s = check_symmetric_psd(name, a, tol=1e-10)
-    lam = np.linalg.eigvalsh(s)
-    if lam.min() <= tol * max(1.0, float(np.max(np.abs(lam)))):
+    """Raise unless `a` is symmetric positive definite (smallest eigenvalue > `tol` x the largest); return its symmetric part."""
+    s, lam = _sym_eig(name, a, 1e-10)
+    if lam.min() <= tol * _scale(lam):
         raise ParameterError(f"`{name}` must be positive definite; its smallest eigenvalue is {lam.min():.6g}.")
     return s

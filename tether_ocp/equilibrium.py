@@ -8,6 +8,11 @@ At an equilibrium the segment velocities and body rates vanish, which makes the 
 f zero; the unknowns are then the positional states (phi_j, theta_j, eps_j, Phi, Theta, Psi), minus
 any held ones, plus the controls when they are free, and the equations are the 3n + 3 dynamic rows.
 
+With held states and free controls the system is usually under-determined (more controls than held
+states); the trim returned is then the one closest to the starting point in the metric of typical
+sizes (1 rad per tether angle, 0.1 rad per attitude angle, 1 km, 1 rad or 1 N per control, 0.1 N m per
+torque), found by Gauss-Newton steps.
+
 Starting guess (documented, no hand-tuning for n = 1..50): a straight tether tilted back by the
 angle whose tangent is the vehicle's drag over the gravity-gradient tension, with each segment
 stretched by its gravity-gradient tension, ``T_j = 3 n^2 sum_{k<=j} m_k d_k`` (d_k the depth of m_k
@@ -17,7 +22,7 @@ below P), and the body aligned with the local-vertical frame. Newton steps are l
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Mapping
 
 import numpy as np
@@ -98,8 +103,13 @@ def find_equilibrium(
     t: float = 0.0,
     tol: float = 1e-10,
     max_iter: int = 60,
+    continuation: int = 8,
 ) -> Equilibrium:
     """Solve for an equilibrium (station keeping) or a trim (held states, free controls).
+
+    Held states are reached by continuation: their values move from the starting state's to the
+    requested ones in `continuation` equal steps, each solved from the previous solution, so that a
+    trim far from the start stays on the branch connected to it.
 
     Parameters
     ----------
@@ -120,6 +130,9 @@ def find_equilibrium(
         Convergence when max |f| <= tol scaled by the row's typical size (SI; 1e-10 default is met
         to ~1e-13 m/s^2 in practice for n = 1).
     max_iter : int
+        Newton iterations per continuation step.
+    continuation : int
+        Number of continuation steps for held states (>= 1; 1 = solve directly).
 
     Returns
     -------
@@ -144,9 +157,25 @@ def find_equilibrium(
             )
         if not np.isfinite(value):
             raise ParameterError(f"`held[{name!r}]` must be finite; got {value!r}.")
+    if not (isinstance(continuation, int) and continuation >= 1):
+        raise ParameterError(f"`continuation` must be an integer >= 1; got {continuation!r}.")
     u_start = model.check_input(u)
     x_start = initial_guess(model) if x0 is None else model.check_state(x0).copy()
     x_start[npos:] = 0.0
+    if held and continuation > 1:
+        from_vals = {name: float(x_start[pos_names.index(name)]) for name in held}
+        total, res = 0, None
+        x_k, u_k = x_start, u_start
+        for k in range(1, continuation + 1):
+            held_k = {name: from_vals[name] + k / continuation * (v - from_vals[name]) for name, v in held.items()}
+            if k == continuation:
+                held_k = dict(held)
+            res = find_equilibrium(model, held=held_k, controls=controls, u=u_k, x0=x_k, t=t, tol=tol, max_iter=max_iter, continuation=1)
+            total += res.iterations
+            if not res.success:
+                return replace(res, message=f"continuation step {k} of {continuation}: {res.message}", iterations=total)
+            x_k, u_k = res.x, res.u
+        return replace(res, iterations=total, message=f"{res.message} ({continuation} continuation steps, {total} iterations in all)")
     for name, value in held.items():
         x_start[pos_names.index(name)] = value
 
@@ -169,6 +198,11 @@ def find_equilibrium(
         return r, (np.hstack([A, B]) if controls == "free" else A)
 
     z_val = np.concatenate([x_start[free_idx], u_start if controls == "free" else []])
+    z_start = z_val.copy()
+    # typical sizes of the unknowns: the metric of the minimum-change trim when the system is under-determined
+    euler = set(range(model.idx_euler.start, model.idx_euler.stop))
+    typ = np.array([0.1 if i in euler else {"rad": 1.0, "m": 1e3}[model.state_units[i]] for i in free_idx]
+                   + ([1.0 if unit in ("rad", "N") else 0.1 for unit in model.input_units] if controls == "free" else []))
 
     r, J = eval_g(z_val)
     norm = float(np.max(np.abs(r)))
@@ -177,8 +211,15 @@ def find_equilibrium(
         if not np.all(np.isfinite(J)):
             status = "singular"
             break
-        col = np.maximum(np.linalg.norm(J, axis=0), 1e-300)
-        step = -_newton_step(J / col, r) / col
+        if J.shape[0] == J.shape[1]:
+            col = np.maximum(np.linalg.norm(J, axis=0), 1e-300)
+            step = -_newton_step(J / col, r) / col
+        else:
+            # Gauss-Newton towards the solution closest to the start in the metric of `typ`:
+            # min |(z + d - z_start) / typ| subject to J d = -r
+            dz = z_val - z_start
+            y = np.linalg.lstsq(J * typ, J @ dz - r, rcond=None)[0]
+            step = typ * y - dz
         lam, accepted = 1.0, False
         while lam > 1e-6:
             z_try = z_val + lam * step

@@ -26,6 +26,7 @@ from typing import Iterator, Literal, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import lapack as _lapack
+from scipy.linalg import solve_continuous_are as _solve_continuous_are
 
 from ._checks import as_matrix, check_square, check_symmetric_pd, check_symmetric_psd
 from .errors import ControlDesignError, ParameterError, ShapeError
@@ -45,6 +46,8 @@ _PBH_TOL = 1e-8
 # above _RESIDUAL_ACCEPT, full Newton steps follow while each gains 2x (at most _MAX_NEWTON_HARD).
 _RESIDUAL_TARGET = 1e-13
 _RESIDUAL_ACCEPT = 1e-12
+# Above this final residual (or if the Schur route does not stabilize), scipy's QZ solution is tried too.
+_FALLBACK_ABOVE = 1e-8
 _MAX_NEWTON = 2  # cheap steps
 _MAX_NEWTON_HARD = 6  # all steps, for ill-conditioned problems where full steps keep gaining 2x
 
@@ -55,7 +58,6 @@ _dgeev = _lapack.dgeev
 _dlange = _lapack.dlange
 _dgesdd = _lapack.dgesdd
 _dgesv = _lapack.dgesv
-_dgetrs = _lapack.dgetrs
 _dpotrf = _lapack.dpotrf
 _dtrtrs = _lapack.dtrtrs
 
@@ -75,9 +77,10 @@ class LQRResult:
         Eigenvalues of ``A - B K`` (all with negative real part), as computed by LAPACK ``dgeev``.
     riccati_residual : float
         Relative CARE residual of ``S`` as defined in :func:`riccati_residual`.
-    method : {"schur", "schur+newton"}
-        ``"schur"``: ordered Schur form of the Hamiltonian only; ``"schur+newton"``: followed by
-        ``newton_steps`` Newton–Kleinman refinement steps.
+    method : {"schur", "schur+newton", "qz", "qz+newton"}
+        ``"schur"``: ordered Schur form of the balanced Hamiltonian; ``"qz"``: the fallback for
+        ill-conditioned problems, ``scipy.linalg.solve_continuous_are`` (ordered QZ of the extended
+        pencil); ``"+newton"``: followed by ``newton_steps`` Newton–Kleinman refinement steps.
     newton_steps : int
         Number of accepted Newton–Kleinman steps (usually 0 or 1; at most 6).
     """
@@ -86,7 +89,7 @@ class LQRResult:
     S: NDArray[np.float64]
     E: NDArray[np.complex128]
     riccati_residual: float
-    method: Literal["schur", "schur+newton"]
+    method: Literal["schur", "schur+newton", "qz", "qz+newton"]
     newton_steps: int
 
     def __iter__(self) -> Iterator[np.ndarray]:
@@ -133,9 +136,10 @@ def lqr(A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike, N: ArrayLike | N
         semidefinite, or ``R`` is not symmetric positive definite.
     ControlDesignError
         ``(A, B)`` is not stabilizable, ``(Q^{1/2}, A)`` is not detectable (with ``N``: the pair
-        ``((Q - N R⁻¹ Nᵀ)^{1/2}, A - B R⁻¹ Nᵀ)``), or the stable invariant subspace of the
-        Hamiltonian cannot be separated numerically. The message names the offending mode: its
-        eigenvalue and the index of the state that dominates its eigenvector.
+        ``((Q - N R⁻¹ Nᵀ)^{1/2}, A - B R⁻¹ Nᵀ)``), with the message naming the offending mode (its
+        eigenvalue and the index of the state that dominates its eigenvector); or the problem is
+        numerically ill-posed: no stabilizing solution is found in double precision (the message
+        gives the residual, the conditioning and the least controllable unstable mode).
 
     Notes
     -----
@@ -163,9 +167,14 @@ def lqr(A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike, N: ArrayLike | N
     step that gains less than a factor 10 ends the refinement (the rounding floor) unless the
     residual is still above ``1e-12``: then (an ill-conditioned ``U₁₁``) full steps with a fresh
     Schur form of ``A - BK`` follow while each gains a factor 2, at most six steps in all. A step
-    that does not lower the residual is discarded. ``riccati_residual`` reports the outcome; far
-    above ``1e-12`` it flags a numerically ill-posed problem (e.g. ``S`` of norm ``1e17`` for a
-    barely stabilizable plant) — no exception is raised for it.
+    that does not lower the residual is discarded.
+
+    The result must stabilize ``A - BK``; a refinement that leaves the stabilizing branch is undone.
+    If the Schur route fails to stabilize or ends above ``1e-8`` (a nearly uncontrollable plant,
+    ``‖S‖`` near ``1/ε``), ``scipy.linalg.solve_continuous_are`` (ordered QZ of the extended pencil,
+    more robust there) is tried as well, refined by full Newton steps, and the better stabilizing
+    result is returned (``method = "qz..."``). If neither stabilizes, ``ControlDesignError`` says so
+    and names the least controllable unstable mode. ``riccati_residual`` reports the outcome.
 
     Examples
     --------
@@ -174,17 +183,46 @@ def lqr(A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike, N: ArrayLike | N
     array([[1.      , 1.732051]])
     """
     p = _prepare(A, B, Q, R, N)  # all validation, including the PBH tests
-    A_, B_, Q_, N_, L, Bl, Nl_ = p.A, p.B, p.Q, p.N, p.L, p.Bl, p.Nl
 
-    # -- Hamiltonian Schur solve ---------------------------------------------------------------
-    sol = _care_hamiltonian_schur(p.At, Bl @ Bl.T, p.Qt)
-    S, d = sol.S, sol.d
+    # -- Hamiltonian Schur solve, refined -------------------------------------------------------
+    best, failure = None, None
+    try:
+        sol = _care_hamiltonian_schur(p.At, p.Bl @ p.Bl.T, p.Qt)
+    except ControlDesignError as exc:
+        sol, failure = None, str(exc)
+    if sol is not None:
+        best = _refined_stabilizing(p, sol.S, sol.d, sol)  # (S, K, E, residual, steps) or None
+        if best is None:
+            failure = _not_stabilizing_message(p, sol)
+        else:
+            best += ("schur",)
+
+    # -- fallback for ill-conditioned problems: scipy's QZ on the extended pencil, refined -------
+    if best is None or best[3] > _FALLBACK_ABOVE:
+        try:
+            X = _solve_continuous_are(p.A, p.B, p.Q, p.R, s=p.N)
+        except (np.linalg.LinAlgError, ValueError):
+            X = None
+        if X is not None and np.all(np.isfinite(X)):
+            alt = _refined_stabilizing(p, 0.5 * (X + X.T), np.ones(p.A.shape[0]) if sol is None else sol.d, None)
+            if alt is not None and (best is None or alt[3] < best[3]):
+                best = alt + ("qz",)
+    if best is None:
+        raise ControlDesignError(failure)
+    S, K, E, rel, steps, method = best
+    return LQRResult(K=K, S=S, E=E, riccati_residual=float(rel),
+                     method=f"{method}+newton" if steps else method, newton_steps=steps)
+
+
+def _refined_stabilizing(p: _Prepared, S: np.ndarray, d: np.ndarray, sol: _SchurSolution | None):
+    """Refine S by Newton–Kleinman steps (see :func:`lqr`); return (S, K, E, residual, steps) for the
+    refined or else the initial S, whichever is stabilizing first, or None if neither is."""
+    A_, B_, Q_, N_, Li, Bl, Nl = p.A, p.B, p.Q, p.N, p.Li, p.Bl, p.Nl
     w = 1.0 / (d[:, None] * d[None, :])
-
-    # -- residual and Newton–Kleinman refinement (judged in the balanced coordinates) -----------
-    K = _gain(L, Bl, S, Nl_)
+    K = _gain(Li, Bl, S, Nl)
     res, rel, rel_b = _residual(A_, B_, Q_, S, N_, K, w)
-    steps, n_cheap, cheap_ok = 0, 0, True
+    initial = (S, K, rel)
+    steps, n_cheap, cheap_ok = 0, 0, sol is not None
     target = max(_RESIDUAL_TARGET, 10.0 * A_.shape[0] * _EPS)  # evaluating Res(S) alone costs ~n·ε
     with np.errstate(over="ignore", invalid="ignore"):  # a diverging trial step is simply rejected
         for _ in range(_MAX_NEWTON_HARD):
@@ -202,7 +240,7 @@ def lqr(A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike, N: ArrayLike | N
                     break
                 cheap_ok = False
                 continue
-            K_new = _gain(L, Bl, S_new, Nl_)
+            K_new = _gain(Li, Bl, S_new, Nl)
             res_new, rel_new, rel_b_new = _residual(A_, B_, Q_, S_new, N_, K_new, w)
             err_new = max(rel_new, rel_b_new)
             if not math.isfinite(err_new):
@@ -216,10 +254,41 @@ def lqr(A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike, N: ArrayLike | N
                 cheap_ok = False
             elif not cheap and not err_new < 0.5 * err:  # full Newton stalled: rounding floor
                 break
+    # the closed loop must be stable; a refinement from a poor start can leave the stabilizing branch
+    E = _closed_loop_eigenvalues(A_, B_, K)
+    if E is not None:
+        return S, K, E, rel, steps
+    if steps:
+        E = _closed_loop_eigenvalues(A_, B_, initial[1])
+        if E is not None:
+            return initial[0], initial[1], E, initial[2], 0
+    return None
 
-    E = np.linalg.eigvals(A_ - B_ @ K).astype(complex, copy=False)
-    return LQRResult(K=K, S=S, E=E, riccati_residual=float(rel),
-                     method="schur+newton" if steps else "schur", newton_steps=steps)
+
+def _closed_loop_eigenvalues(A: np.ndarray, B: np.ndarray, K: np.ndarray) -> np.ndarray | None:
+    """Eigenvalues of A - BK (complex), or None unless all are finite with negative real part."""
+    if not np.all(np.isfinite(K)):
+        return None
+    E = np.linalg.eigvals(A - B @ K).astype(complex, copy=False)
+    return E if float(E.real.max()) < 0.0 else None
+
+
+def _not_stabilizing_message(p: _Prepared, sol: _SchurSolution) -> str:
+    S = sol.S
+    K = _gain(p.Li, p.Bl, S, p.Nl)
+    rel = _residual(p.A, p.B, p.Q, S, p.N, K)[1]
+    with np.errstate(all="ignore"):
+        e_max = float(np.linalg.eigvals(p.A - p.B @ K).real.max()) if np.all(np.isfinite(K)) else math.inf
+        cond = float(np.linalg.cond(sol.U11))
+    weak = ""
+    if p.weakest is not None:
+        weak = (f" The least controllable mode with Re λ ≥ 0, λ = {_fmt(p.weakest[0])}, has its left "
+                f"eigenvector within {p.weakest[1]:.2g} rad of being orthogonal to range(`B`).")
+    return (f"the CARE is numerically ill-posed: neither the Hamiltonian Schur solution nor scipy's QZ "
+            f"solution, refined, stabilizes A - BK (Schur: max Re E = {e_max:+.3g}, relative residual "
+            f"{rel:.2g}, ‖S‖ ≈ {float(np.abs(S).max()):.2g}; the stable subspace basis U11 of the balanced "
+            f"Hamiltonian has condition number {cond:.2g}, against 1/ε = 4.5e15).{weak} Hint: actuate the "
+            "weak modes better, rescale states and inputs (e.g. with bryson), or reduce the model.")
 
 
 def riccati_residual(A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike, S: ArrayLike,
@@ -352,7 +421,7 @@ def _validate(A, B, Q, R, N):
 
 
 class _Prepared(NamedTuple):
-    """A validated problem: float arrays, R = L Lᵀ, Bl = B L⁻ᵀ, Nl = N L⁻ᵀ and the pair the
+    """A validated problem: float arrays, Li = L⁻¹ for R = L Lᵀ, Bl = B L⁻ᵀ, Nl = N L⁻ᵀ and the pair the
     Hamiltonian uses, At = A - B R⁻¹ Nᵀ and Qt = Q - N R⁻¹ Nᵀ (At = A, Qt = Q without N)."""
 
     A: np.ndarray
@@ -360,27 +429,31 @@ class _Prepared(NamedTuple):
     Q: np.ndarray
     R: np.ndarray
     N: np.ndarray | None
-    L: np.ndarray
+    Li: np.ndarray
     Bl: np.ndarray
     Nl: np.ndarray | None
     At: np.ndarray
     Qt: np.ndarray
+    weakest: tuple[complex, float] | None  # least controllable mode with Re λ ≥ 0: (λ, PBH angle)
 
 
 def _prepare(A, B, Q, R, N) -> _Prepared:
     """Every validation rule of :func:`lqr`, in order, then the PBH tests; raises on the first failure."""
     A_, B_, Q_, R_, N_ = _validate(A, B, Q, R, N)
     L = _cholesky(R_)
-    Bl = _dtrtrs(L, B_.T, lower=1)[0].T  # B L⁻ᵀ
+    # L⁻¹ once, then only matrix products: OpenBLAS threads its own dtrtrs/dgetrs even for 3 x 3
+    # systems (trans='T'), which on a loaded machine can cost milliseconds per call
+    Li = _dtrtrs(L, np.eye(L.shape[0]), lower=1)[0]
+    Bl = B_ @ Li.T  # B L⁻ᵀ
     if N_ is None:
         Nl, At, Qt = None, A_, Q_
     else:
-        Nl = _dtrtrs(L, N_.T, lower=1)[0].T  # N L⁻ᵀ
+        Nl = N_ @ Li.T  # N L⁻ᵀ
         At = A_ - Bl @ Nl.T  # A - B R⁻¹ Nᵀ
         Qt = Q_ - Nl @ Nl.T  # Q - N R⁻¹ Nᵀ ⪰ 0 by the joint check
         Qt = 0.5 * (Qt + Qt.T)
-    _check_pbh(At, B_, Qt, cross=N_ is not None)
-    return _Prepared(A_, B_, Q_, R_, N_, L, Bl, Nl, At, Qt)
+    weakest = _check_pbh(At, B_, Qt, cross=N_ is not None)
+    return _Prepared(A_, B_, Q_, R_, N_, Li, Bl, Nl, At, Qt, weakest)
 
 
 def _real_matrix(name: str, a: ArrayLike, shape: tuple[int | None, int | None] | None = None) -> np.ndarray:
@@ -430,8 +503,9 @@ def _select_none(re: float, im: float) -> bool:
     return False
 
 
-def _check_pbh(A: np.ndarray, B: np.ndarray, Q: np.ndarray, cross: bool) -> None:
-    """Raise ControlDesignError unless (A, B) is stabilizable and (Q^{1/2}, A) detectable.
+def _check_pbh(A: np.ndarray, B: np.ndarray, Q: np.ndarray, cross: bool) -> tuple[complex, float] | None:
+    """Raise ControlDesignError unless (A, B) is stabilizable and (Q^{1/2}, A) detectable; return
+    the least controllable tested mode (λ, angle of its left eigenvector to range(B)ᗮ), or None.
 
     Only the k modes with Re λ ≥ -tol are tested, in the Schur basis A = Z T Zᵀ ordered so that
     they come first: T = [[T11, T12], [0, T22]]. Right eigenvectors of A for λ(T11) are Z1 y with
@@ -448,7 +522,7 @@ def _check_pbh(A: np.ndarray, B: np.ndarray, Q: np.ndarray, cross: bool) -> None
     if info not in (0, n + 2):  # n + 2: rounding moved a reordered eigenvalue across -tol; harmless
         raise ControlDesignError(f"the Schur form of `A` could not be computed (LAPACK dgees info={info}).")
     if k == 0:
-        return
+        return None
     T11, Z1 = T[:k, :k], Z[:, :k]
     if k < n:
         X, scale, info = _dtrsyl(T11, T[k:, k:], -T[:k, k:], isgn=-1)
@@ -472,18 +546,22 @@ def _check_pbh(A: np.ndarray, B: np.ndarray, Q: np.ndarray, cross: bool) -> None
 
     # -- stabilizability: left eigenvectors against range(B) -----------------------------------
     U_b = _orth(B)
-    bad = None
+    bad, weakest = None, None
     if first.size:
         angle = _pair_cosines(U_b, left_rows.T @ vl, first, pair)
         j = np.flatnonzero(angle <= _PBH_TOL)
         if j.size:
             bad = (j[0], float(angle[j[0]]))
+        i = int(np.argmin(angle))
+        weakest = (complex(lam[first[i]]), float(angle[i]))
     if bad is not None:
         c = first[bad[0]]
         lam_bad, y, angle = complex(lam[c]), vr[:, c] + (1j * vr[:, c + 1] if pair[bad[0]] else 0.0), bad[1]
     else:
         for lam_c, Y, W in clusters:
             angle = _min_cosine(U_b, _orth(left_rows.T @ W))
+            if weakest is None or angle < weakest[1]:
+                weakest = (lam_c, angle)
             if angle <= _PBH_TOL:
                 lam_bad, y, bad = lam_c, Y[:, 0], True
                 break
@@ -517,12 +595,14 @@ def _check_pbh(A: np.ndarray, B: np.ndarray, Q: np.ndarray, cross: bool) -> None
         rank = "[A - B R⁻¹ Nᵀ - λI; (Q - N R⁻¹ Nᵀ)^{1/2}]" if cross else "[A - λI; Q^{1/2}]"
         v = Z1 @ y
         i = int(np.argmax(np.abs(v)))
-        hint = f"give state {i} more weight in `Q` or less in `N`" if cross else f"give state {i} a positive weight in `Q`"
+        hint = (f"give state {i} more weight in `Q` or less in `N`" if cross
+                else f"give state {i} a positive weight in `Q`")
         raise ControlDesignError(
             f"{qname} must be detectable; mode λ = {_fmt(lam_bad)} (Re λ ≥ 0 up to 1e-12·‖A‖₁) is "
             f"unobservable from the state weight: rank {rank} < {n}, its eigenvector being within "
             f"{angle:.2g} rad of the null space of the weight. The eigenvector is dominated by state "
             f"{_dominant(v)}. Hint: {hint}.")
+    return weakest
 
 
 def _clusters(T, lam, near, isolated, wi, norm_a) -> list[tuple[complex, np.ndarray, np.ndarray]]:
@@ -591,15 +671,12 @@ def _dominant(v: np.ndarray) -> str:
 # ------------------------------------------------------------------------------------------------
 class _SchurSolution(NamedTuple):
     """Output of :func:`_care_hamiltonian_schur`. In the balanced state x̃ = diag(d) x the
-    closed loop is Ã - G̃S̃ = U₁₁ T₁₁ U₁₁⁻¹, which the cheap Newton step reuses (``lu``, ``piv``:
-    LU factors of U₁₁ᵀ)."""
+    closed loop is Ã - G̃S̃ = U₁₁ T₁₁ U₁₁⁻¹, which the cheap Newton step reuses."""
 
     S: np.ndarray
     d: np.ndarray
     T11: np.ndarray
     U11: np.ndarray
-    lu: np.ndarray
-    piv: np.ndarray
 
 
 def _care_hamiltonian_schur(A: np.ndarray, G: np.ndarray, Q: np.ndarray) -> _SchurSolution:
@@ -624,13 +701,13 @@ def _care_hamiltonian_schur(A: np.ndarray, G: np.ndarray, Q: np.ndarray) -> _Sch
             f"part instead of {n} (closest to the imaginary axis: {_fmt(complex(wr[near], wi[near]))}); the "
             "problem is numerically on the boundary of stabilizability or detectability.")
     U11, U21 = Z[:n, :n], Z[n:, :n]
-    lu, piv, X, info = _dgesv(U11.T, U21.T)  # X = U11⁻ᵀ U21ᵀ = S̃ᵀ (U11 itself is kept intact)
+    _, _, X, info = _dgesv(U11.T, U21.T)  # X = U11⁻ᵀ U21ᵀ = S̃ᵀ (U11 itself is kept intact)
     if info != 0:
         raise ControlDesignError("the stable invariant subspace of the Hamiltonian is not a graph "
                                  "(U11 is singular); the problem is numerically ill-posed.")
     S = 0.5 * (X + X.T)
     S *= d[:, None] * d[None, :]
-    return _SchurSolution(S, d, T[:n, :n], U11, lu, piv)
+    return _SchurSolution(S, d, T[:n, :n], U11)
 
 
 def _symplectic_balance(H: np.ndarray, n: int, max_rounds: int = 8) -> np.ndarray:
@@ -663,10 +740,10 @@ def _select_lhp(re: float, im: float) -> bool:
     return re < 0.0
 
 
-def _gain(L: np.ndarray, Bl: np.ndarray, S: np.ndarray, Nl: np.ndarray | None) -> np.ndarray:
-    """K = R⁻¹(BᵀS + Nᵀ) = L⁻ᵀ(BlᵀS + Nlᵀ) with R = L Lᵀ, Bl = B L⁻ᵀ, Nl = N L⁻ᵀ."""
+def _gain(Li: np.ndarray, Bl: np.ndarray, S: np.ndarray, Nl: np.ndarray | None) -> np.ndarray:
+    """K = R⁻¹(BᵀS + Nᵀ) = L⁻ᵀ(BlᵀS + Nlᵀ), R = L Lᵀ, Li = L⁻¹, Bl = B L⁻ᵀ, Nl = N L⁻ᵀ."""
     M = Bl.T @ S if Nl is None else Bl.T @ S + Nl.T
-    return _dtrtrs(L, M, lower=1, trans=1)[0]
+    return Li.T @ M
 
 
 def _residual(A, B, Q, S, N, K, w: np.ndarray | None = None) -> tuple[np.ndarray, float, float]:
@@ -695,7 +772,7 @@ def _fro(X: np.ndarray) -> float:
 def _newton_step_reusing_schur(sol: _SchurSolution, S: np.ndarray, res: np.ndarray) -> np.ndarray | None:
     """S + Δ with (Ã - G̃S̃₀)ᵀΔ̃ + Δ̃(Ã - G̃S̃₀) = -Res̃ in the balanced coordinates, using the
     Hamiltonian's Schur data: with V = U₁₁, Y = VᵀΔ̃V solves T₁₁ᵀY + YT₁₁ = -VᵀRes̃V (O(n³) with a
-    small constant: one dtrsyl and two LU solves, no new Schur form). Exact Newton for the first
+    small constant: one dtrsyl and one LU solve, no new Schur form). Exact Newton for the first
     step from S̃₀, a quasi-Newton step (Jacobian at S̃₀) after it; None when the solve fails."""
     d = sol.d
     dd = d[:, None] * d[None, :]
@@ -704,12 +781,11 @@ def _newton_step_reusing_schur(sol: _SchurSolution, S: np.ndarray, res: np.ndarr
     Y, scale, info = _dtrsyl(sol.T11, sol.T11, -C, trana="T", tranb="N", isgn=1)
     if info < 0 or not scale > 0.0:
         return None
-    W, info = _dgetrs(sol.lu, sol.piv, Y / scale)  # V⁻ᵀ Y
+    # V⁻ᵀ explicitly, then products only (OpenBLAS threads dgetrs even at n = 12)
+    _, _, Vit, info = _dgesv(sol.U11.T, np.eye(d.size))
     if info != 0:
         return None
-    D, info = _dgetrs(sol.lu, sol.piv, W.T)  # V⁻ᵀ (V⁻ᵀ Y)ᵀ = (V⁻ᵀ Y V⁻¹)ᵀ
-    if info != 0:
-        return None
+    D = Vit @ (Y / scale) @ Vit.T  # V⁻ᵀ Y V⁻¹
     return S + 0.5 * (D + D.T) * dd
 
 

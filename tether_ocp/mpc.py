@@ -43,8 +43,11 @@ from numpy.typing import ArrayLike
 from ._checks import as_matrix, check_finite, check_square, check_symmetric_pd, check_symmetric_psd
 from .errors import ControlDesignError, ParameterError, ShapeError
 
-SHIFT = [False]
 __all__ = ["discretize_zoh", "discretize_cost", "MPCStep", "LinearMPC"]
+
+# OSQP checks its termination criteria every this many ADMM iterations (its default, 25, is the
+# floor of every warm-started solve; checking costs about one matrix-vector product with A and P).
+_CHECK_TERMINATION = 5
 
 Reference = Callable[[float], tuple[ArrayLike | None, ArrayLike | None]]
 
@@ -286,6 +289,10 @@ class LinearMPC:
     reference : callable, optional
         ``reference(t) -> (x_ref, u_ref)`` used by :meth:`__call__` (either may be None); see
         :meth:`step` for the accepted shapes. Default: regulate to ``(x_eq, u_eq)``.
+    warm_start : {"shift", "previous"}
+        Initial iterate of each solve after a successful one: the last primal-dual solution
+        advanced one stage (drop stage 0, repeat the last move; the receding-horizon guess, default),
+        or the last solution as is (best when the same problem is solved again).
     eps_abs, eps_rel : float
         OSQP absolute and relative termination tolerances (unscaled residuals).
     polish : bool
@@ -341,6 +348,7 @@ class LinearMPC:
         N: ArrayLike | None = None,
         terminal: Literal["riccati"] | ArrayLike = "riccati",
         reference: Reference | None = None,
+        warm_start: Literal["shift", "previous"] = "shift",
         eps_abs: float = 1e-4,
         eps_rel: float = 1e-4,
         polish: bool = False,
@@ -362,6 +370,8 @@ class LinearMPC:
         x_lo, x_hi = _check_bounds("x_min", x_min, "x_max", x_max, "x_eq", x_eq)
         if reference is not None and not callable(reference):
             raise ParameterError(f"`reference` must be a callable t -> (x_ref, u_ref) or None; got {type(reference).__name__}.")
+        if warm_start not in ("shift", "previous"):
+            raise ParameterError(f"`warm_start` must be 'shift' or 'previous'; got {warm_start!r}.")
         eps_abs = _check_tolerance("eps_abs", eps_abs)
         eps_rel = _check_tolerance("eps_rel", eps_rel)
         if eps_abs == 0 and eps_rel == 0:
@@ -395,6 +405,7 @@ class LinearMPC:
         self.x_eq, self.u_eq = _readonly(x_eq), _readonly(u_eq)
         self.u_min, self.u_max, self.x_min, self.x_max = map(_readonly, (u_lo, u_hi, x_lo, x_hi))
         self.reference = reference
+        self.warm_start = warm_start
 
         # ---- the sparse QP: z = [δx_0..δx_N, δu_0..δu_{N-1}], objective ½ zᵀH z + qᵀz = J/2 + const
         nx, nu = (horizon + 1) * n, horizon * m
@@ -404,7 +415,7 @@ class LinearMPC:
         )
         if N is not None:
             cross = sp.kron(sp.vstack([sp.eye(horizon), sp.csc_matrix((1, horizon))]), Nx)  # (nx, nu)
-            H = (H + sp.bmat([[None, cross], [cross.T, None]], shape=None)).tocsc()
+            H = (H + sp.bmat([[None, cross], [cross.T, None]])).tocsc()
         dyn = sp.hstack(
             [
                 sp.kron(sp.eye(horizon + 1), -sp.eye(n)) + sp.kron(sp.eye(horizon + 1, k=-1), Ad),
@@ -428,20 +439,15 @@ class LinearMPC:
             lo.append(np.tile(x_lo[xi] - x_eq[xi], horizon))
             hi.append(np.tile(x_hi[xi] - x_eq[xi], horizon))
         Acon = sp.vstack(rows, format="csc")
-        self._dual_blocks = [(0, n)]
-        self._block_len = {0: horizon + 1}
-        if ui.size:
-            self._dual_blocks.append((nx, ui.size)); self._block_len[nx] = horizon
-        if xi.size:
-            o = nx + horizon * ui.size
-            self._dual_blocks.append((o, xi.size)); self._block_len[o] = horizon
+        # stage-major blocks of the dual vector (offset, stages, width) for the shifted warm start
+        self._dual_blocks = [(0, horizon + 1, n), (nx, horizon, ui.size), (nx + horizon * ui.size, horizon, xi.size)]
         self._l, self._u = np.concatenate(lo), np.concatenate(hi)
         self._q = np.zeros(nx + nu)
         self._solver = osqp.OSQP()
         self._solver.setup(
             sp.triu(H, format="csc"), self._q, Acon, self._l, self._u,
             eps_abs=eps_abs, eps_rel=eps_rel, polishing=bool(polish), max_iter=max_iter,
-            warm_starting=True, verbose=False,
+            warm_starting=True, verbose=False, check_termination=_CHECK_TERMINATION,
         )
         self._q_is_zero = True
         self.reset()
@@ -527,8 +533,9 @@ class LinearMPC:
                 upd["q"] = self._q
                 self._q_is_zero = True
         self._solver.update(**upd)
-        if SHIFT[0] and self._last is not None:
+        if self._last is not None and self.warm_start == "shift":
             self._solver.warm_start(x=self._shift_primal(self._last[0]), y=self._shift_dual(self._last[1]))
+        # (with "previous", OSQP simply starts from its last iterate)
         res = self._solver.solve(raise_error=False)
         status = str(res.info.status)
         success = int(res.info.status_val) == int(osqp.SolverStatus.OSQP_SOLVED)
@@ -542,7 +549,7 @@ class LinearMPC:
             u = pred_u[0].copy()
             cost = self._cost(dX, dU, r, s)
             self._plan_u, self._plan_age = pred_u, 0
-            self._last = (res.x.copy(), res.y.copy())
+            self._last = (np.array(res.x), np.array(res.y))
         else:
             pred_x = np.full((N + 1, n), np.nan)
             pred_u = np.full((N, m), np.nan)
@@ -553,6 +560,7 @@ class LinearMPC:
             else:
                 u = np.clip(self.u_eq, self.u_min, self.u_max)
             # do not warm-start the next sample from a diverged or infeasible iterate
+            self._last = None
             self._solver.warm_start(x=np.zeros(self._nx + self._nu), y=np.zeros(self._l.size))
 
         out = MPCStep(
@@ -563,19 +571,21 @@ class LinearMPC:
         self._times.append(math.nan)
         return out
 
-    def _shift_primal(self, z):
+    def _shift_primal(self, z: np.ndarray) -> np.ndarray:
+        """Advance a primal solution one stage: drop stage 0, repeat the last move, propagate x_N."""
         n, m, N = self.n_states, self.n_inputs, self.horizon
-        X = z[: self._nx].reshape(N + 1, n); U = z[self._nx:].reshape(N, m)
-        Xs = np.empty_like(X); Us = np.empty_like(U)
-        Xs[:-1] = X[1:]; Us[:-1] = U[1:]; Us[-1] = U[-1]
-        Xs[-1] = self.Ad @ X[-1] + self.Bd @ U[-1]
+        X, U = z[: self._nx].reshape(N + 1, n), z[self._nx :].reshape(N, m)
+        Xs = np.vstack([X[1:], self.Ad @ X[-1] + self.Bd @ U[-1]])
+        Us = np.vstack([U[1:], U[-1:]])
         return np.concatenate([Xs.ravel(), Us.ravel()])
 
-    def _shift_dual(self, y):
+    def _shift_dual(self, y: np.ndarray) -> np.ndarray:
+        """Advance a dual solution one stage in each stage-major constraint block (last stage repeated)."""
         out = y.copy()
-        for lo, size in self._dual_blocks:
-            Y = out[lo : lo + size * self._block_len[lo]].reshape(-1, size)
-            Y[:-1] = Y[1:].copy()
+        for offset, stages, width in self._dual_blocks:
+            if width:
+                Y = out[offset : offset + stages * width].reshape(stages, width)
+                Y[:-1] = Y[1:].copy()
         return out
 
     def _cost(self, dX: np.ndarray, dU: np.ndarray, r: np.ndarray | None, s: np.ndarray | None) -> float:

@@ -29,7 +29,7 @@ import numpy as np
 from .errors import ParameterError
 from .model import _VECTOR_OUTPUTS, TetherModel
 
-__all__ = ["simulate", "Trajectory", "StateFeedback", "ActuatorLimits"]
+__all__ = ["simulate", "Trajectory", "StateFeedback", "TimeVaryingFeedback", "ActuatorLimits"]
 
 
 @dataclass(frozen=True)
@@ -92,6 +92,73 @@ class StateFeedback:
 
     def __call__(self, t: float, x: np.ndarray) -> np.ndarray:
         u = self.commanded(np.asarray(x, dtype=float))
+        return self.limits.clip(u) if self.limits is not None else u
+
+
+@dataclass(frozen=True, eq=False)
+class TimeVaryingFeedback:
+    """``u = u_eq + k(t) - K(t) (x - x_eq)`` on [t_grid[0], t_grid[-1]], then the `hold` law (if any).
+
+    K(t) and k(t) are interpolated linearly between grid points (the finite-horizon LQ grid; see
+    :func:`tether_ocp.finite_horizon.finite_horizon_lq`). Embedded symbolically in the right-hand side
+    like :class:`StateFeedback`. After the last grid time the law switches to `hold` (e.g. an LQR
+    about the trim at the maneuver's target) or keeps the final gain if `hold` is None.
+
+    Attributes
+    ----------
+    t_grid : (n_t,)  K_grid : (n_t, nu, nx)  k_grid : (n_t, nu)  x_eq : (nx,)  u_eq : (nu,)
+    hold : StateFeedback or None
+    limits : ActuatorLimits or None (applies in both phases)
+    """
+
+    t_grid: np.ndarray
+    K_grid: np.ndarray
+    k_grid: np.ndarray
+    x_eq: np.ndarray
+    u_eq: np.ndarray
+    hold: StateFeedback | None = None
+    limits: ActuatorLimits | None = None
+
+    def __post_init__(self) -> None:
+        t = np.asarray(self.t_grid, dtype=float).ravel()
+        K = np.asarray(self.K_grid, dtype=float)
+        k = np.asarray(self.k_grid, dtype=float)
+        x_eq, u_eq = np.asarray(self.x_eq, dtype=float).ravel(), np.asarray(self.u_eq, dtype=float).ravel()
+        if t.size < 2 or np.any(np.diff(t) <= 0):
+            raise ParameterError("`t_grid` must be strictly increasing with at least 2 points.")
+        if K.shape != (t.size, u_eq.size, x_eq.size):
+            raise ParameterError(f"`K_grid` must have shape {(t.size, u_eq.size, x_eq.size)}; got {K.shape}.")
+        if k.shape != (t.size, u_eq.size):
+            raise ParameterError(f"`k_grid` must have shape {(t.size, u_eq.size)}; got {k.shape}.")
+        for name, val in (("t_grid", t), ("K_grid", K), ("k_grid", k), ("x_eq", x_eq), ("u_eq", u_eq)):
+            object.__setattr__(self, name, val)
+
+    def _laws(self, x, t):
+        import casadi as ca
+
+        nu, nx = self.K_grid.shape[1:]
+        Kf = ca.interpolant("K_t", "linear", [self.t_grid], self.K_grid.reshape(self.t_grid.size, -1).ravel())
+        kf = ca.interpolant("k_t", "linear", [self.t_grid], self.k_grid.ravel())
+        tc = ca.fmin(ca.fmax(t, self.t_grid[0]), self.t_grid[-1])
+        K = ca.reshape(Kf(tc), nx, nu).T  # row-major (nu, nx) flattening
+        u = self.u_eq + kf(tc) - K @ (x - self.x_eq)
+        if self.hold is not None:
+            u = ca.if_else(t <= self.t_grid[-1], u, self.hold.commanded(x))
+        return u
+
+    def commanded(self, x, t: float = 0.0):
+        """The unsaturated command at time `t` (numpy)."""
+        x = np.asarray(x, dtype=float)
+        if self.hold is not None and t > self.t_grid[-1]:
+            return self.hold.commanded(x)
+        tc = min(max(t, self.t_grid[0]), self.t_grid[-1])
+        K = np.array([np.interp(tc, self.t_grid, self.K_grid[:, i, j]) for i in range(self.K_grid.shape[1])
+                      for j in range(self.K_grid.shape[2])]).reshape(self.K_grid.shape[1:])
+        k = np.array([np.interp(tc, self.t_grid, self.k_grid[:, i]) for i in range(self.k_grid.shape[1])])
+        return self.u_eq + k - K @ (x - self.x_eq)
+
+    def __call__(self, t: float, x: np.ndarray) -> np.ndarray:
+        u = self.commanded(x, t)
         return self.limits.clip(u) if self.limits is not None else u
 
 
@@ -236,6 +303,22 @@ def simulate(
         Uc = np.array([controller.commanded(xk) for xk in xs])
         Ua = np.array([controller(0.0, xk) for xk in xs])
         return _finish(model, grid, xs, Ua, Uc, start, "continuous state feedback")
+    if isinstance(controller, TimeVaryingFeedback):
+        if controller.K_grid.shape[1:] != (model.nu, model.nx):
+            raise ParameterError(f"`controller.K_grid` must be (n_t, {model.nu}, {model.nx}); got {controller.K_grid.shape}.")
+        u_cmd = controller._laws(model.x_sym, model.t_sym)
+        u_app = u_cmd
+        if controller.limits is not None:
+            u_app = ca.fmin(ca.fmax(u_cmd, ca.DM(controller.limits.u_min)), ca.DM(controller.limits.u_max))
+        rhs = ca.substitute(model.xdot_expr, model.u_sym, u_app)
+        F, scale = _integrator(model, rhs, ca.SX.sym("p0", 0), grid, rtol, max_step)
+        res = _call(F, x0 / scale, ca.DM.zeros(0))
+        if res is None:
+            return _partial(model, rhs, ca.SX.sym("p0", 0), np.zeros(0), grid, x0, rtol, max_step, start, controller, time_varying=True)
+        xs = np.vstack([x0, (np.array(res["xf"]).T * scale)])
+        Uc = np.array([controller.commanded(xk, tk) for xk, tk in zip(xs, grid)])
+        Ua = np.array([controller(tk, xk) for xk, tk in zip(xs, grid)])
+        return _finish(model, grid, xs, Ua, Uc, start, "time-varying state feedback")
     sample = getattr(controller, "sample_time", None)
     if not callable(controller) or sample is None or not (np.isfinite(sample) and sample > 0):
         raise ParameterError(
@@ -274,10 +357,10 @@ def simulate(
     return _finish(model, grid, np.array(xs), np.array(Ua), np.array(Uc), start, "sampled controller")
 
 
-def _partial(model, rhs, p_sym, p_val, grid, x0, rtol, max_step, start, feedback=None):
+def _partial(model, rhs, p_sym, p_val, grid, x0, rtol, max_step, start, feedback=None, time_varying=False):
     """After a failed one-shot integration: integrate interval by interval and return what was reached."""
     tau0 = ca.SX.sym("tau0")
-    shifted = ca.substitute(rhs, model.t_sym, model.t_sym + tau0) if model.time_varying else rhs
+    shifted = ca.substitute(rhs, model.t_sym, model.t_sym + tau0) if (model.time_varying or time_varying) else rhs
     cache, xs, x = {}, [x0], x0
     for i in range(grid.size - 1):
         h = round(grid[i + 1] - grid[i], 9)
@@ -291,7 +374,10 @@ def _partial(model, rhs, p_sym, p_val, grid, x0, rtol, max_step, start, feedback
         xs.append(x)
     xs = np.array(xs)
     n = xs.shape[0]
-    if feedback is not None:
+    if isinstance(feedback, TimeVaryingFeedback):
+        Uc = np.array([feedback.commanded(xk, tk) for xk, tk in zip(xs, grid)])
+        Ua = np.array([feedback(tk, xk) for xk, tk in zip(xs, grid)])
+    elif feedback is not None:
         Uc = np.array([feedback.commanded(xk) for xk in xs])
         Ua = np.array([feedback(0.0, xk) for xk in xs])
     else:
