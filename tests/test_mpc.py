@@ -198,7 +198,7 @@ def test_osqp_agrees_with_ipopt_on_constrained_tracking():
     u_ref = u_eq + np.outer(0.1 * np.cos(0.3 * t[:-1]), [1, -1])
     mpc = LinearMPC(A, B, Q, R, dt=0.2, horizon=H, x_eq=x_eq, u_eq=u_eq, **bounds, **TIGHT)
     step = mpc.step(x, x_ref=x_ref, u_ref=u_ref)
-    assert step.success
+    assert step.success and step.state_constrained  # the QP with the state-bound rows was needed
 
     opti = ca.Opti()
     X, U = opti.variable(n, H + 1), opti.variable(m, H)
@@ -227,20 +227,33 @@ def test_warm_start_reuses_solver_and_updates_only_vectors(monkeypatch):
     A, B, Q, R, x_eq, u_eq, bounds, x, H = constrained_case(H=20)
     mpc = LinearMPC(A, B, Q, R, dt=0.2, horizon=H, x_eq=x_eq, u_eq=u_eq, **bounds, eps_abs=1e-5, eps_rel=1e-5,
                     warm_start="previous")
-    solver = mpc._solver
+    solvers = [mpc._relaxed.solver, mpc._full.solver]  # the QP without and with the state-bound rows
     calls = []
-    original_update = solver.update
-    monkeypatch.setattr(solver, "update", lambda **kw: (calls.append(sorted(kw)), original_update(**kw))[1])
-    monkeypatch.setattr(solver, "setup", lambda *a, **k: pytest.fail("OSQP setup called after construction"))
-    monkeypatch.setattr(solver, "update_settings", lambda **k: pytest.fail("settings changed per step"))
+    for solver in solvers:
+        original_update = solver.update
+        monkeypatch.setattr(solver, "update", lambda _f=original_update, **kw: (calls.append(sorted(kw)), _f(**kw))[1])
+        monkeypatch.setattr(solver, "setup", lambda *a, **k: pytest.fail("OSQP setup called after construction"))
+        monkeypatch.setattr(solver, "update_settings", lambda **k: pytest.fail("settings changed per step"))
     first, second = mpc.step(x), mpc.step(x)
     assert first.success and second.success
     assert second.iterations < first.iterations / 5  # started at the solution: one or two termination checks
     np.testing.assert_allclose(second.u, first.u, atol=1e-4)
     mpc.step(x, x_ref=x_eq + 0.1)
     mpc.step(x)
-    assert mpc._solver is solver
+    assert [mpc._relaxed.solver, mpc._full.solver] == solvers
     assert calls and all(set(c) <= {"q", "l", "u"} for c in calls)  # no Px/Ax: the factorization is kept
+
+
+def test_inactive_state_bounds_skip_the_full_qp():
+    """A relaxed optimum that satisfies the state bounds is the optimum: same move, no full solve."""
+    A, B, Q, R, x_eq, u_eq, bounds, x, H = constrained_case()
+    loose = dict(bounds, x_min=[-50.0, -np.inf, -np.inf, -np.inf], x_max=[np.inf, 50.0, np.inf, np.inf])
+    with_rows = LinearMPC(A, B, Q, R, dt=0.2, horizon=H, x_eq=x_eq, u_eq=u_eq, **loose, **TIGHT)
+    no_rows = LinearMPC(A, B, Q, R, dt=0.2, horizon=H, x_eq=x_eq, u_eq=u_eq, u_min=bounds["u_min"],
+                        u_max=bounds["u_max"], **TIGHT)
+    a, b = with_rows.step(x), no_rows.step(x)
+    assert a.success and not a.state_constrained
+    np.testing.assert_allclose(a.predicted_u, b.predicted_u, atol=1e-9)
 
 
 def pendulum_run(warm_start: str, x0=(0.8, 0.0), steps=150):
@@ -411,5 +424,5 @@ def test_bad_step_arguments_raise(call, error, match):
 @pytest.mark.parametrize("fn", [lambda: discretize_zoh(np.eye(2), np.ones((2, 1)), -1.0),
                                 lambda: discretize_cost(np.eye(2), np.ones((2, 1)), np.eye(2), -np.eye(1), 1.0)])
 def test_discretization_checks(fn):
-    with pytest.raises(ParameterError, match=r"`dt` must be a positive|`R` must be positive semidefinite"):
+    with pytest.raises(ParameterError, match=r"`dt` must be a positive|`R` must be positive"):
         fn()

@@ -14,3 +14,4 @@ from .simulation import ActuatorLimits, StateFeedback, TimeVaryingFeedback, Traj
 __version__ = "0.1.0"
 from .finite_horizon import FiniteHorizonLQ, PolynomialTrackingLQ, finite_horizon_lq, polynomial_tracking_lq
 from .lqr import LQRResult, bryson, lqr
+from .ocp import ControlBounds, OCPResult, OCPSpec, TensionBounds, TerminalTarget, TetherSlack, solve_ocp

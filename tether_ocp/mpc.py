@@ -234,6 +234,9 @@ class MPCStep:
     cost : float
         The MPC objective of the plan (the formula in the module docstring, constant terms included);
         NaN if not success.
+    state_constrained : bool
+        True when the QP with the state-bound rows had to be solved (the QP without them gave a
+        plan violating the state bounds, or failed); see :class:`LinearMPC` notes.
     """
 
     u: np.ndarray
@@ -244,12 +247,58 @@ class MPCStep:
     predicted_x: np.ndarray
     predicted_u: np.ndarray
     cost: float
+    state_constrained: bool = False
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:
     a = np.array(a, dtype=float)
     a.flags.writeable = False
     return a
+
+
+class _QP:
+    """One OSQP problem of the MPC, set up (and factorized) once; per solve only q, l, u change."""
+
+    def __init__(self, H: sp.csc_matrix, A: sp.csc_matrix, l: np.ndarray, u: np.ndarray,
+                 dual_blocks: list[tuple[int, int, int]], settings: dict) -> None:
+        self.l, self.u, self.n_rows, self.dual_blocks = l, u, A.shape[0], dual_blocks
+        self.n_vars = H.shape[0]
+        self.solver = osqp.OSQP()
+        self.solver.setup(H, np.zeros(self.n_vars), A, l, u, **settings)
+        self.last: tuple[np.ndarray, np.ndarray] | None = None  # last successful (x, y)
+
+    def zeros(self) -> tuple[np.ndarray, np.ndarray]:
+        return np.zeros(self.n_vars), np.zeros(self.n_rows)
+
+    def cold_start(self) -> None:
+        self.last = None
+        self.solver.warm_start(*self.zeros())
+
+    def shifted(self, mpc: LinearMPC) -> tuple[np.ndarray, np.ndarray] | None:
+        """The last solution advanced one stage (primal by the model, duals block-wise), or None."""
+        if self.last is None:
+            return None
+        y = self.last[1].copy()
+        for offset, stages, width in self.dual_blocks:
+            Y = y[offset : offset + stages * width].reshape(stages, width)
+            Y[:-1] = Y[1:].copy()
+        return mpc._shift_primal(self.last[0]), y
+
+    def solve(self, dx0: np.ndarray, q: np.ndarray, warm: tuple[np.ndarray, np.ndarray] | None):
+        """Set the initial state and linear cost, warm-start, solve; returns (OSQP result, solved?)."""
+        n = dx0.size
+        self.l[:n] = -dx0
+        self.u[:n] = -dx0
+        self.solver.update(q=q, l=self.l, u=self.u)
+        if warm is not None:
+            self.solver.warm_start(x=warm[0], y=warm[1])
+        res = self.solver.solve(raise_error=False)
+        ok = int(res.info.status_val) == int(osqp.SolverStatus.OSQP_SOLVED)
+        if ok:
+            self.last = (np.array(res.x), np.array(res.y))
+        else:  # do not warm-start the next sample from a diverged or infeasible iterate
+            self.cold_start()
+        return res, ok
 
 
 # ---------------------------------------------------------------- the controller
@@ -316,6 +365,13 @@ class LinearMPC:
     The QP (see the module docstring) is assembled and factorized once; a step updates only the
     vectors ``q, l, u`` and OSQP warm-starts from the previous primal-dual solution. OSQP itself may
     still refactorize inside a solve when its adaptive step size ``rho`` changes.
+
+    State bounds are handled lazily. Two OSQP problems are set up: the QP without the state-bound
+    rows and the QP with them. Each step solves the first; if its plan satisfies the state bounds
+    (to ``eps_abs``) it is also the solution of the full QP (a convex problem whose relaxation's
+    optimum is feasible), otherwise the full QP is solved, warm-started from the relaxed solution.
+    The reason is speed: on the tether model, inactive rows ``ε_k ≥ 0`` (the stretch far from
+    zero) slow ADMM down by one to two orders of magnitude (they act like a proximal term on ε).
 
     A step that OSQP does not report as ``"solved"`` does not raise: :meth:`step` returns
     ``success=False`` with OSQP's status, NaN plans, and the fallback input ``u``: the move of the
@@ -410,46 +466,38 @@ class LinearMPC:
         # ---- the sparse QP: z = [δx_0..δx_N, δu_0..δu_{N-1}], objective ½ zᵀH z + qᵀz = J/2 + const
         nx, nu = (horizon + 1) * n, horizon * m
         self._nx, self._nu = nx, nu
-        H = sp.block_diag(
-            [sp.kron(sp.eye(horizon), Q), P, sp.kron(sp.eye(horizon), R)], format="csc"
-        )
+        H = sp.block_diag([sp.kron(sp.eye(horizon), Q), P, sp.kron(sp.eye(horizon), R)], format="csc")
         if N is not None:
             cross = sp.kron(sp.vstack([sp.eye(horizon), sp.csc_matrix((1, horizon))]), Nx)  # (nx, nu)
             H = (H + sp.bmat([[None, cross], [cross.T, None]])).tocsc()
-        dyn = sp.hstack(
-            [
-                sp.kron(sp.eye(horizon + 1), -sp.eye(n)) + sp.kron(sp.eye(horizon + 1, k=-1), Ad),
-                sp.kron(sp.vstack([sp.csc_matrix((1, horizon)), sp.eye(horizon)]), Bd),
-            ]
-        )
-        rows = [dyn]
-        lo = [np.zeros(nx)]
-        hi = [np.zeros(nx)]
+        H = sp.triu(H, format="csc")
+        rows = [sp.hstack([  # δx_0 = x − x_eq (bounds set per step), δx_{k+1} = A_d δx_k + B_d δu_k
+            sp.kron(sp.eye(horizon + 1), -sp.eye(n)) + sp.kron(sp.eye(horizon + 1, k=-1), Ad),
+            sp.kron(sp.vstack([sp.csc_matrix((1, horizon)), sp.eye(horizon)]), Bd),
+        ])]
+        lo, hi = [np.zeros(nx)], [np.zeros(nx)]
+        blocks = [(0, horizon + 1, n)]  # stage-major blocks of the dual vector: (offset, stages, width)
         ui = np.flatnonzero(np.isfinite(u_lo) | np.isfinite(u_hi))
         if ui.size:
-            S = sp.eye(m, format="csr")[ui]
-            rows.append(sp.hstack([sp.csc_matrix((horizon * ui.size, nx)), sp.kron(sp.eye(horizon), S)]))
+            rows.append(sp.hstack([sp.csc_matrix((horizon * ui.size, nx)), sp.kron(sp.eye(horizon), sp.eye(m, format="csr")[ui])]))
             lo.append(np.tile(u_lo[ui] - u_eq[ui], horizon))
             hi.append(np.tile(u_hi[ui] - u_eq[ui], horizon))
+            blocks.append((nx, horizon, ui.size))
+        settings = dict(eps_abs=eps_abs, eps_rel=eps_rel, polishing=bool(polish), max_iter=max_iter,
+                        warm_starting=True, verbose=False, check_termination=_CHECK_TERMINATION)
+        self._relaxed = _QP(H, sp.vstack(rows, format="csc"), np.concatenate(lo), np.concatenate(hi), list(blocks), settings)
+        self._full: _QP | None = None
         xi = np.flatnonzero(np.isfinite(x_lo) | np.isfinite(x_hi))
-        if xi.size:
-            S = sp.eye(n, format="csr")[xi]
-            sel = sp.kron(sp.hstack([sp.csc_matrix((horizon, 1)), sp.eye(horizon)]), S)  # k = 1..N
+        if xi.size:  # the same QP with the state-bound rows appended (k = 1..N)
+            sel = sp.kron(sp.hstack([sp.csc_matrix((horizon, 1)), sp.eye(horizon)]), sp.eye(n, format="csr")[xi])
             rows.append(sp.hstack([sel, sp.csc_matrix((horizon * xi.size, nu))]))
             lo.append(np.tile(x_lo[xi] - x_eq[xi], horizon))
             hi.append(np.tile(x_hi[xi] - x_eq[xi], horizon))
-        Acon = sp.vstack(rows, format="csc")
-        # stage-major blocks of the dual vector (offset, stages, width) for the shifted warm start
-        self._dual_blocks = [(0, horizon + 1, n), (nx, horizon, ui.size), (nx + horizon * ui.size, horizon, xi.size)]
-        self._l, self._u = np.concatenate(lo), np.concatenate(hi)
-        self._q = np.zeros(nx + nu)
-        self._solver = osqp.OSQP()
-        self._solver.setup(
-            sp.triu(H, format="csc"), self._q, Acon, self._l, self._u,
-            eps_abs=eps_abs, eps_rel=eps_rel, polishing=bool(polish), max_iter=max_iter,
-            warm_starting=True, verbose=False, check_termination=_CHECK_TERMINATION,
-        )
-        self._q_is_zero = True
+            blocks.append((self._relaxed.n_rows, horizon, xi.size))
+            self._full = _QP(H, sp.vstack(rows, format="csc"), np.concatenate(lo), np.concatenate(hi), list(blocks), settings)
+        self._xi = xi
+        self._state_tol = eps_abs
+        self._q_zero = np.zeros(nx + nu)
         self.reset()
 
     # ------------------------------------------------------------ state of the receding horizon
@@ -459,8 +507,10 @@ class LinearMPC:
         self._times: list[float] = []
         self._plan_u: np.ndarray | None = None  # absolute inputs of the last successful plan
         self._plan_age = 0
-        self._last = None
-        self._solver.warm_start(x=np.zeros(self._nx + self._nu), y=np.zeros(self._l.size))
+        self._full_was_used = False
+        for qp in (self._relaxed, self._full):
+            if qp is not None:
+                qp.cold_start()
 
     @property
     def history(self) -> tuple[MPCStep, ...]:
@@ -473,8 +523,10 @@ class LinearMPC:
         return np.array(self._times, dtype=float)
 
     # ------------------------------------------------------------ references → q
-    def _deviation_refs(self, x_ref, u_ref) -> tuple[np.ndarray, np.ndarray]:
+    def _q_vector(self, x_ref, u_ref) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
         n, m, N = self.n_states, self.n_inputs, self.horizon
+        if x_ref is None and u_ref is None:
+            return self._q_zero, None, None
         r = np.zeros((N + 1, n))
         s = np.zeros((N, m))
         if x_ref is not None:
@@ -487,7 +539,9 @@ class LinearMPC:
             if a.shape not in ((m,), (N, m)):
                 raise ShapeError(f"`u_ref` must have shape ({m},) or ({N}, {m}) (rows k = 0..horizon-1); got shape {a.shape}.")
             s[:] = check_finite("u_ref", a) - self.u_eq
-        return r, s
+        Qr = r[:N] @ self.Q + s @ self.N.T  # rows (Q r_k + N s_k)ᵀ
+        Rs = s @ self.R + r[:N] @ self.N  # rows (R s_k + Nᵀ r_k)ᵀ
+        return -np.concatenate([Qr.ravel(), r[N] @ self.terminal_cost, Rs.ravel()]), r, s
 
     # ------------------------------------------------------------ one sample
     def step(self, x: ArrayLike, x_ref: ArrayLike | None = None, u_ref: ArrayLike | None = None) -> MPCStep:
@@ -508,48 +562,44 @@ class LinearMPC:
             Also appended to :attr:`history`. If OSQP does not report ``"solved"`` (infeasible,
             iteration limit, inaccurate), ``success`` is False, the plans are NaN, and ``u`` is the
             fallback described in the class notes; nothing is raised.
+
+        Raises
+        ------
+        ParameterError
+            If `x`, `x_ref` or `u_ref` has the wrong shape or is not finite (bad input, not a
+            solver failure).
         """
         t0 = time.perf_counter()
         n, m, N = self.n_states, self.n_inputs, self.horizon
-        x = _check_vector("x", x, n)
-        dx0 = x - self.x_eq
+        dx0 = _check_vector("x", x, n) - self.x_eq
+        q, r, s = self._q_vector(x_ref, u_ref)
 
-        # ---- update vectors only
-        upd: dict[str, np.ndarray] = {}
-        self._l[:n] = -dx0
-        self._u[:n] = -dx0
-        upd["l"], upd["u"] = self._l, self._u
-        if x_ref is not None or u_ref is not None:
-            r, s = self._deviation_refs(x_ref, u_ref)
-            Qr = r[:N] @ self.Q + s @ self.N.T  # rows (Q r_k + N s_k)ᵀ
-            Rs = s @ self.R + r[:N] @ self.N  # rows (R s_k + Nᵀ r_k)ᵀ
-            self._q = -np.concatenate([Qr.ravel(), r[N] @ self.terminal_cost, Rs.ravel()])
-            upd["q"] = self._q
-            self._q_is_zero = False
-        else:
-            r = s = None
-            if not self._q_is_zero:
-                self._q = np.zeros(self._nx + self._nu)
-                upd["q"] = self._q
-                self._q_is_zero = True
-        self._solver.update(**upd)
-        if self._last is not None and self.warm_start == "shift":
-            self._solver.warm_start(x=self._shift_primal(self._last[0]), y=self._shift_dual(self._last[1]))
-        # (with "previous", OSQP simply starts from its last iterate)
-        res = self._solver.solve(raise_error=False)
-        status = str(res.info.status)
-        success = int(res.info.status_val) == int(osqp.SolverStatus.OSQP_SOLVED)
+        # ---- the QP without state-bound rows first; its solution is optimal if it respects them
+        shift = self.warm_start == "shift"
+        relaxed = self._relaxed
+        res, ok = relaxed.solve(dx0, q, relaxed.shifted(self) if shift else None)
+        iterations, state_constrained = int(res.info.iter), False
+        if self._full is not None and not (ok and self._within_state_bounds(res.x)):
+            full = self._full
+            if self._full_was_used and full.last is not None:
+                warm = full.shifted(self) if shift else None
+            elif ok:  # start from the relaxed solution, state-bound multipliers zero
+                warm = (res.x, np.concatenate([res.y, np.zeros(full.n_rows - relaxed.n_rows)]))
+            else:
+                warm = full.zeros()
+            res, ok = full.solve(dx0, q, warm)
+            iterations += int(res.info.iter)
+            state_constrained = True
+        self._full_was_used = state_constrained and ok
 
-        if success:
-            z = res.x
-            dX = z[: self._nx].reshape(N + 1, n)
-            dU = z[self._nx :].reshape(N, m)
+        if ok:
+            dX = res.x[: self._nx].reshape(N + 1, n)
+            dU = res.x[self._nx :].reshape(N, m)
             pred_x = dX + self.x_eq
             pred_u = np.clip(dU + self.u_eq, self.u_min, self.u_max)  # removes only ADMM-tolerance overshoot
             u = pred_u[0].copy()
             cost = self._cost(dX, dU, r, s)
             self._plan_u, self._plan_age = pred_u, 0
-            self._last = (np.array(res.x), np.array(res.y))
         else:
             pred_x = np.full((N + 1, n), np.nan)
             pred_u = np.full((N, m), np.nan)
@@ -559,17 +609,21 @@ class LinearMPC:
                 u = self._plan_u[self._plan_age].copy()
             else:
                 u = np.clip(self.u_eq, self.u_min, self.u_max)
-            # do not warm-start the next sample from a diverged or infeasible iterate
-            self._last = None
-            self._solver.warm_start(x=np.zeros(self._nx + self._nu), y=np.zeros(self._l.size))
 
         out = MPCStep(
-            u=u, success=success, status=status, iterations=int(res.info.iter),
+            u=u, success=ok, status=str(res.info.status), iterations=iterations,
             solve_time=time.perf_counter() - t0, predicted_x=pred_x, predicted_u=pred_u, cost=cost,
+            state_constrained=state_constrained,
         )
         self._history.append(out)
         self._times.append(math.nan)
         return out
+
+    def _within_state_bounds(self, z: np.ndarray) -> bool:
+        """Do the predicted x_1..x_N of `z` satisfy the state bounds (to `eps_abs`)?"""
+        X = z[self.n_states : self._nx].reshape(self.horizon, self.n_states)[:, self._xi] + self.x_eq[self._xi]
+        tol = self._state_tol
+        return bool(np.all(X >= self.x_min[self._xi] - tol) and np.all(X <= self.x_max[self._xi] + tol))
 
     def _shift_primal(self, z: np.ndarray) -> np.ndarray:
         """Advance a primal solution one stage: drop stage 0, repeat the last move, propagate x_N."""
@@ -578,15 +632,6 @@ class LinearMPC:
         Xs = np.vstack([X[1:], self.Ad @ X[-1] + self.Bd @ U[-1]])
         Us = np.vstack([U[1:], U[-1:]])
         return np.concatenate([Xs.ravel(), Us.ravel()])
-
-    def _shift_dual(self, y: np.ndarray) -> np.ndarray:
-        """Advance a dual solution one stage in each stage-major constraint block (last stage repeated)."""
-        out = y.copy()
-        for offset, stages, width in self._dual_blocks:
-            if width:
-                Y = out[offset : offset + stages * width].reshape(stages, width)
-                Y[:-1] = Y[1:].copy()
-        return out
 
     def _cost(self, dX: np.ndarray, dU: np.ndarray, r: np.ndarray | None, s: np.ndarray | None) -> float:
         ex = dX if r is None else dX - r
