@@ -13,9 +13,11 @@ from tether_ocp.errors import ControlDesignError, ParameterError, ShapeError
 from tether_ocp.mpc import LinearMPC, MPCStep, discretize_cost, discretize_zoh
 
 # OSQP settings for "exact" comparisons: ADMM to 1e-8 (below ~1e-9 ADMM can stall on round-off)
-# followed by polishing (an active-set KKT solve with iterative refinement) gives the QP solution
-# to ~1e-12 when polishing succeeds and ~1e-8 when not; the comparisons below use 1e-5 relative,
-# leaving three orders of margin for the conditioning (~1e2) of these small problems.
+# followed by polishing (an active-set KKT solve with iterative refinement). On the LQ problems
+# below polishing succeeds and the first move matches the Riccati recursion to ~1e-15 relative;
+# without it, ADMM at 1e-6 gives ~1e-7 and at 1e-4 ~1e-5 (measured). So 1e-5 relative asserts the
+# QP is the LQ problem (any modelling error, e.g. a wrong sign or a missing factor 2 in the cross
+# term, shows at O(1)) while leaving orders of margin for conditioning.
 TIGHT = dict(eps_abs=1e-8, eps_rel=1e-8, polish=True, max_iter=100_000)
 
 

@@ -1,0 +1,245 @@
+"""Constraint ablation: what the paper's unconstrained laws lose or violate, case by case.
+
+Question: the paper states two constraints and then sets them aside: a tether cannot push
+(eps_j >= 0) and control surfaces and thrusters have limits. On the nonlinear model, how do the
+unconstrained terminal LQ law (ideal actuators, and with realistic saturation), the multiple-shooting
+OCP (Ipopt) without constraints, with deflection/thrust limits, with the slack constraint, with
+both, and a linear MPC (OSQP) with both compare? Maneuvers: the paper's two and aggressive ones
+(a fast 2 deg move in 1000 s that makes the deflection limits bite; a fast radial move 1.8 km up
+the tether in 400 s that the linear law flies with a slack tether); aerodynamic control at 10 and
+20 deg limits and reaction control at a 20 N / 1 N m limit. Every metric is measured on the
+nonlinear closed loop: the OCP's open-loop solution is replayed with an LQR correcting around it.
+Writes ``results/constraint_ablation/`` (summary.json with a ``cases`` list, table.md, figures).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from tether_ocp import (ActuatorLimits, TimeVaryingFeedback, bryson, build_model, find_equilibrium, finite_horizon_lq, linearize, lqr,
+                        paper_1994, simulate)
+from tether_ocp.mpc import LinearMPC, discretize_cost
+from tether_ocp.ocp import ControlBounds, OCPSpec, TetherSlack, solve_ocp
+from tether_ocp.plotting import Curve, Panel, bar_chart, time_histories
+from tether_ocp.studies import Progress, provenance, results_dir, save_figure, write_json, write_text
+from tether_ocp.weights import StateLimits, max_control_vector, max_state_vector
+
+NAME = "constraint_ablation"
+TERMINAL = StateLimits(tether_angle=np.radians(0.01), stretch=5.0, attitude=np.radians(1.0), tether_rate=1e-6, stretch_rate=0.01, body_rate=1e-3)
+#: maneuver -> (state changes, duration s, controls it applies to)
+MANEUVERS = {
+    "maneuver_1": ({"theta_1": np.radians(1.0), "phi_1": np.radians(1.0)}, 2000.0, ("aero", "thrust")),
+    "maneuver_2": ({"theta_1": np.radians(2.0), "phi_1": np.radians(2.0)}, 3000.0, ("aero", "thrust")),
+    "fast_2deg": ({"theta_1": np.radians(2.0), "phi_1": np.radians(2.0)}, 1000.0, ("aero", "thrust")),
+    "radial_reel_in": ({"eps_1": -1800.0}, 400.0, ("thrust",)),
+}
+CONTROLS = {"aero_10deg": ("aero", np.radians([10.0] * 3)), "aero_20deg": ("aero", np.radians([20.0] * 3)),
+            "thrust_20N": ("thrust", np.array([20.0, 20.0, 20.0, 1.0, 1.0, 1.0]))}
+CONTROLLERS = ("LQ ideal", "LQ saturated", "OCP unconstrained", "OCP limits", "OCP slack", "OCP limits+slack", "MPC limits+slack")
+
+
+@dataclass(frozen=True)
+class Config:
+    maneuvers: tuple[str, ...] = tuple(MANEUVERS)
+    controls: tuple[str, ...] = tuple(CONTROLS)
+    controllers: tuple[str, ...] = CONTROLLERS
+    N: int = 40  # OCP intervals
+    substeps_per_interval_s: float = 2.5  # RK4 step of the OCP, s
+    mpc_dt: float = 20.0
+    mpc_horizon: int = 20
+    dt_output: float = 5.0
+
+
+QUICK = Config(maneuvers=("radial_reel_in",), controls=("thrust_20N",), controllers=("LQ ideal", "OCP limits+slack", "MPC limits+slack"), N=20)
+
+
+def setup(maneuver, control_key):
+    control, umax = CONTROLS[control_key]
+    model = build_model(paper_1994(), 1, control)
+    eq = find_equilibrium(model)
+    lin = linearize(model, eq)
+    changes, t_f, _ = MANEUVERS[maneuver]
+    z_f = np.zeros(model.nx)
+    for name, v in changes.items():
+        z_f[model.state_names.index(name)] = v
+    Qb, R = bryson(max_state_vector(model, eq.x), max_control_vector(model))
+    if maneuver == "radial_reel_in":
+        R = 1e-2 * R  # a reel-in by thrust needs ~170 N at the end; the default 2 N Bryson scale would refuse to move
+    S_f = np.diag(1.0 / max_state_vector(model, eq.x, TERMINAL) ** 2)
+    limits = ActuatorLimits.symmetric(umax)
+    K_hold = lqr(lin.A, lin.B, Qb, R).K  # the LQR that corrects around an OCP solution on replay
+    return model, eq, lin, 1e-3 * Qb, R, S_f, z_f, t_f, limits, K_hold
+
+
+def index_cost(t, dx, du, Q, R, S_f, z_f):
+    run = np.einsum("ti,ij,tj->t", dx, Q, dx) + np.einsum("ti,ij,tj->t", du, R, du)
+    miss = dx[-1] - z_f
+    return float(0.5 * miss @ S_f @ miss + 0.5 * np.trapezoid(run, t))
+
+
+def metrics(model, eq, traj, Q, R, S_f, z_f, t_f, limits, changes):
+    t = traj.t
+    dx, du = traj.x - eq.x, traj.u_applied - eq.u
+    eps = traj.x[:, model.idx_eps_all]
+    T = traj.outputs["tensions"]
+    at_limit = np.any(np.abs(traj.u_applied) >= limits.u_max * (1 - 1e-6), axis=1)
+    over = np.maximum(np.abs(traj.u_commanded) - limits.u_max, 0.0).sum(axis=1)
+    return {
+        "cost": index_cost(t, dx, du, Q, R, S_f, z_f),
+        "final_miss": {n: float(dx[-1, model.state_names.index(n)] - v) for n, v in changes.items()},
+        "max_abs_u": dict(zip(model.input_names, np.max(np.abs(traj.u_applied), axis=0))),
+        "max_abs_u_commanded": dict(zip(model.input_names, np.max(np.abs(traj.u_commanded), axis=0))),
+        "time_at_limit_s": float(np.trapezoid(at_limit.astype(float), t)),
+        "min_eps_m": float(eps.min()), "min_tension_N": float(T.min()),
+        "slack_violation_m_s": float(np.trapezoid(np.maximum(-eps, 0.0).sum(axis=1), t)),
+        "limit_violation_commanded_u_s": float(np.trapezoid(over, t)),
+    }
+
+
+def replay(model, eq, t_nodes, x_nodes, u_nodes, K, limits, T):
+    """The OCP solution on the nonlinear model: u = u_ocp(t) - K (x - x_ocp(t)), saturated by `limits`."""
+    u_ext = np.vstack([u_nodes, u_nodes[-1:]])
+    k = u_ext - eq.u + (x_nodes - eq.x) @ K.T
+    law = TimeVaryingFeedback(t_nodes, np.repeat(K[None], t_nodes.size, axis=0), k, eq.x, eq.u, limits=limits)
+    return simulate(model, eq.x, T, law, dt_output=min(5.0, T / 100))
+
+
+def run_case(maneuver, control_key, controller, cfg):
+    model, eq, lin, Q, R, S_f, z_f, t_f, limits, K_hold = setup(maneuver, control_key)
+    changes = MANEUVERS[maneuver][0]
+    rec = {"maneuver": maneuver, "control": control_key, "control_kind": model.control, "controller": controller,
+           "limits": dict(zip(model.input_names, limits.u_max)), "t_f_s": t_f, "active_constraints": []}
+    t0 = time.perf_counter()
+    lq = finite_horizon_lq(lin.A, lin.B, Q, R, S_f=S_f, z_f=z_f, t_f=t_f, grid_step=t_f / 400)
+    lq_law = TimeVaryingFeedback(lq.t, lq.K_grid, lq.k_grid, eq.x, eq.u)
+    traj, solver = None, {"success": True, "status": "n/a", "message": "", "solve_time_s": 0.0}
+    if controller in ("LQ ideal", "LQ saturated"):
+        lim = limits if controller == "LQ saturated" else None
+        law = TimeVaryingFeedback(lq.t, lq.K_grid, lq.k_grid, eq.x, eq.u, limits=lim)
+        solver["solve_time_s"] = time.perf_counter() - t0
+        traj = simulate(model, eq.x, t_f, law, dt_output=min(cfg.dt_output, t_f / 100))
+    elif controller.startswith("OCP"):
+        cons = []
+        if "limits" in controller:
+            cons.append(ControlBounds(limits.u_min, limits.u_max))
+        if "slack" in controller:
+            cons.append(TetherSlack(intermediate=True))
+        nodes = np.linspace(0.0, t_f, cfg.N + 1)
+        warm = simulate(model, eq.x, t_f, TimeVaryingFeedback(lq.t, lq.K_grid, lq.k_grid, eq.x, eq.u, limits=limits if cons else None),
+                        t_eval=nodes)
+        ws = (warm.x, warm.u_applied[:-1]) if warm.success else None
+        sub = max(1, int(round(t_f / cfg.N / cfg.substeps_per_interval_s)))
+        spec = OCPSpec(t_f=t_f, N=cfg.N, x0=eq.x, x_eq=eq.x, u_eq=eq.u, Q=Q, R=R, S_f=S_f, z_f=z_f, constraints=tuple(cons), substeps=sub,
+                       state_scale=max_state_vector(model, eq.x), control_scale=max_control_vector(model), warm_start=ws, max_iter=300)
+        res = solve_ocp(model, spec)
+        solver = {"success": res.success, "status": res.status, "message": res.message, "solve_time_s": res.solve_time,
+                  "iterations": res.iterations, "predicted_cost": res.cost, "activity": res.activity}
+        rec["active_constraints"] = [a["name"] for a in res.activity if a["n_active"] > 0]
+        if res.success:
+            traj = replay(model, eq, res.t, res.x, res.u, K_hold, limits if "limits" in controller else None, t_f)
+    else:  # linear MPC with both constraints, tracking the smoothstep path to the target
+        Qd, Rd, Nd = discretize_cost(lin.A, lin.B, Q + 1e-9 * np.eye(model.nx), R, cfg.mpc_dt)
+        x_min = np.full(model.nx, -np.inf)
+        x_min[model.idx_eps_all] = 0.0
+
+        def reference(t):
+            tau = np.clip((t + cfg.mpc_dt * np.arange(cfg.mpc_horizon + 1)) / t_f, 0.0, 1.0)
+            return eq.x + np.outer(tau * tau * (3 - 2 * tau), z_f), None
+
+        mpc = LinearMPC(lin.A, lin.B, Qd, Rd, N=Nd, dt=cfg.mpc_dt, horizon=cfg.mpc_horizon, x_eq=eq.x, u_eq=eq.u, u_min=limits.u_min,
+                        u_max=limits.u_max, x_min=x_min, terminal=S_f, reference=reference)
+        traj = simulate(model, eq.x, t_f, mpc, dt_output=min(cfg.dt_output, t_f / 100), limits=limits)
+        steps = mpc.history
+        solver = {"success": bool(all(s.success for s in steps)), "status": ",".join(sorted({s.status for s in steps})),
+                  "message": f"{sum(not s.success for s in steps)} of {len(steps)} steps not solved",
+                  "solve_time_s": float(sum(s.solve_time for s in steps)), "median_step_s": float(np.median([s.solve_time for s in steps]))}
+        rec["active_constraints"] = ["control_bounds", "slack"]
+    rec["solver"] = solver
+    rec["wall_time_s"] = time.perf_counter() - t0
+    rec["simulation_success"] = bool(traj is not None and traj.success)
+    rec["success"] = bool(solver["success"] and rec["simulation_success"])
+    if traj is not None and traj.success:
+        rec["metrics"] = metrics(model, eq, traj, Q, R, S_f, z_f, t_f, limits, changes)
+    return rec, traj
+
+
+def run(cfg: Config = Config(), progress: Progress | None = None):
+    started = time.perf_counter()
+    combos = [(mv, ck, ct) for mv in cfg.maneuvers for ck in cfg.controls if CONTROLS[ck][0] in MANEUVERS[mv][2] for ct in cfg.controllers]
+    prog = progress or Progress(NAME, len(combos))
+    cases, trajs = [], {}
+    for mv, ck, ct in combos:
+        prog.step(f"{mv}, {ck}, {ct}")
+        rec, tr = run_case(mv, ck, ct, cfg)
+        cases.append(rec)
+        if tr is not None and tr.success:
+            trajs[(mv, ck, ct)] = tr
+    return {"config": asdict(cfg), "cases": cases, "provenance": provenance(started)}, trajs
+
+
+def table_markdown(s) -> str:
+    L = ["# Constraint ablation (nonlinear closed loop, faithful Table 1 preset, n = 1)", "",
+         "Miss: the largest final miss over the target states (deg for angles, m for stretch). Violations are amount x time: "
+         "slack in m s (eps < 0), limits in (commanded - bound) x s.", "",
+         "| maneuver | control | controller | success | cost | miss | max u | time at limit (s) | min eps (m) | min tension (N) | "
+         "slack viol. (m s) | limit viol. | solver time (s) | active |", "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for c in s["cases"]:
+        m = c.get("metrics")
+        if not m:
+            L.append(f"| {c['maneuver']} | {c['control']} | {c['controller']} | no: {c['solver']['message'][:80]} | | | | | | | | | "
+                     f"{c['solver']['solve_time_s']:.1f} | |")
+            continue
+        miss = max(m["final_miss"].items(), key=lambda kv: abs(kv[1]))
+        mv = f"{np.degrees(miss[1]):+.3f} deg" if miss[0] != "eps_1" else f"{miss[1]:+.1f} m"
+        umax = max(m["max_abs_u"].values())
+        ustr = f"{np.degrees(umax):.1f} deg" if c["control_kind"] == "aero" else f"{umax:.1f}"
+        L.append(f"| {c['maneuver']} | {c['control']} | {c['controller']} | {'yes' if c['success'] else 'no'} | {m['cost']:.4g} | {mv} | {ustr} | "
+                 f"{m['time_at_limit_s']:.0f} | {m['min_eps_m']:.1f} | {m['min_tension_N']:.2f} | {m['slack_violation_m_s']:.3g} | "
+                 f"{m['limit_violation_commanded_u_s']:.3g} | {c['solver']['solve_time_s']:.2f} | {', '.join(c['active_constraints']) or '-'} |")
+    return "\n".join(L) + "\n"
+
+
+def figures(s, trajs, cfg):
+    deg = np.degrees
+    for mv, ck in sorted({(a, b) for a, b, _ in trajs}):
+        panels = []
+        model_names = next(tr for (a, b, _), tr in trajs.items() if (a, b) == (mv, ck)).state_names
+        main = "eps_1" if mv == "radial_reel_in" else "theta_1"
+        for state, fn, label in ((main, (lambda v: v) if main == "eps_1" else deg, "eps_1 (m)" if main == "eps_1" else "theta_1 (deg)"),
+                                 ("phi_1", deg, "phi_1 (deg)")):
+            i = model_names.index(state)
+            panels.append(Panel([Curve(tr.t, fn(tr.x[:, i]), ct, "--" if ct.startswith("LQ") else "-") for (a, b, ct), tr in trajs.items()
+                                 if (a, b) == (mv, ck)], label, state))
+        conv = deg if CONTROLS[ck][0] == "aero" else (lambda v: v)
+        panels.append(Panel([Curve(tr.t, conv(tr.u_applied[:, 0 if CONTROLS[ck][0] == "aero" else (2 if mv == "radial_reel_in" else 0)]), ct)
+                             for (a, b, ct), tr in trajs.items() if (a, b) == (mv, ck)],
+                            "delta_e (deg)" if CONTROLS[ck][0] == "aero" else ("Tz (N)" if mv == "radial_reel_in" else "Tx (N)"), "applied control"))
+        panels.append(Panel([Curve(tr.t, tr.outputs["tensions"][:, 0], ct) for (a, b, ct), tr in trajs.items() if (a, b) == (mv, ck)],
+                            "tension (N)", "tether tension (zero = slack)"))
+        yield f"{mv}_{ck}.png", time_histories(panels, f"{mv}, {ck}: key controllers on the nonlinear model", xlabel="time (s)", ncols=2, width=12)
+    ok = [c for c in s["cases"] if c.get("metrics")]
+    if ok:
+        cats = [f"{c['maneuver'][:10]} {c['control'][:6]} {c['controller']}" for c in ok]
+        yield "cost_and_miss.png", bar_chart(cats, {"cost (index of Eq. 16)": [c["metrics"]["cost"] for c in ok],
+                                                    "miss (deg or m)": [max(abs(np.degrees(v)) if k != "eps_1" else abs(v) for k, v in
+                                                                            c["metrics"]["final_miss"].items()) for c in ok]},
+                                             "value (log scale)", "Cost and final miss per case", log=True)
+
+
+def main(cfg: Config = Config()) -> None:
+    prog = Progress(NAME)
+    summary, trajs = run(cfg, prog)
+    out = results_dir(NAME)
+    for fname, fig in figures(summary, trajs, cfg):
+        save_figure(fig, out / fname)
+    write_text(out / "table.md", table_markdown(summary))
+    write_json(out / "summary.json", summary)
+    prog.note(f"wrote {out}")
+
+
+if __name__ == "__main__":
+    main(QUICK if "--quick" in sys.argv else Config())
