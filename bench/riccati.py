@@ -1,37 +1,48 @@
 """Benchmark: the backward Riccati solve of the maneuver law (paper Eqs. 22–23) over 3000 s.
 
 Question: how fast and how accurate is :func:`tether_ocp.finite_horizon.finite_horizon_lq`'s exact
-method (the Riccati flow map about the stabilizing algebraic solution) against a plain explicit
-integrator, scipy ``solve_ivp`` RK45 on the vectorized Riccati equation (S and s together), for the
+method (the Riccati flow map in the scattering form of the Hamiltonian exponential, with doubling)
+against a plain explicit integrator, scipy ``solve_ivp`` RK45 on the vectorized Riccati equation (S and s together), for the
 tethered-vehicle linear models with n = 1, 10, 20 tether segments (state dimension 6n + 6)?
 
 Setup: Q = I, R = I, S_f = 100 I, z_f = 1e-2 in the first two entries (the vehicle-end in-plane and
 out-of-plane tether angles φ₁, θ₁, rad), horizon 3000 s, values stored on a 10 s grid.
-Accuracy reference, independent of the algebraic Riccati solution: the Hamiltonian exponential
-``[X; Y](τ) = e^{−H̃τ}[I; S̃_f]``, ``S̃ = Y X⁻¹`` of the system augmented by a constant state
-(``S̃ = [[S, −s], [−sᵀ, c]]``), stepped with a QR re-orthonormalization after every substep (the
-substep keeps ``e^{−H̃h}`` well conditioned), at a few times.
+Accuracy reference, independent of the package's algebra: the Hamiltonian exponential of the
+system augmented by a constant state (``S̃ = [[S, −s], [−sᵀ, c]]``), ``[X; Y] = e^{−H̃h}[I; S̃]``,
+``S̃ ← Y X⁻¹`` restarted every substep (Davison–Maki), at a few times; RK45, where it finishes, is
+a second independent check over the whole grid.
 RK45 runs at rtol 1e-10, atol 1e-12·max|S_f|, capped at ``--rk45-cap`` seconds of wall time.
 
 Models: ``from tether_ocp import paper_1994, build_model, find_equilibrium, linearize`` (aerodynamic
-control). While that API is not importable, a synthetic stand-in (:func:`_stand_in_model`, to be
-deleted) is used and the output says so.
+control). With ``--stand-in``, or if that API is not importable, a synthetic stand-in
+(:func:`_stand_in_model`, deletable) is used and the output says so.
 
-Timings: numpy and scipy ship separate OpenBLAS builds whose thread pools contend on small matrices;
-unless ``OPENBLAS_NUM_THREADS`` is set, this script pins it to 1 for reproducible medians.
+Timings are medians of repeated runs in one process (RK45 runs once for n > 1). The exact method
+uses numpy only: scipy's ``expm`` on small matrices was 100x slower under load when numpy's and
+scipy's bundled OpenBLAS thread pools contend. ``--blas-threads N`` sets the BLAS thread count
+before numpy loads (default: leave the environment alone).
 
-Run: ``python bench/riccati.py [--stand-in] [--rk45-cap SECONDS] [--segments 1 10 20]``.
+Run: ``python bench/riccati.py [--stand-in] [--rk45-cap SECONDS] [--segments 1 10 20]``
+(about 1.5 min; under 3 min in any case).
 """
 
 from __future__ import annotations
 
+import argparse
 import os
+import statistics
+import time
 
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-
-import argparse  # noqa: E402
-import statistics  # noqa: E402
-import time  # noqa: E402
+# -- the BLAS thread count must be fixed before numpy loads
+_parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+_parser.add_argument("--stand-in", action="store_true", help="use the synthetic stand-in model")
+_parser.add_argument("--rk45-cap", type=float, default=40.0, help="wall-time cap of one RK45 run [s]")
+_parser.add_argument("--segments", type=int, nargs="+", default=[1, 10, 20])
+_parser.add_argument("--blas-threads", type=int, default=None, help="OpenBLAS/OpenMP threads (default: environment)")
+_args = _parser.parse_args()
+if _args.blas_threads is not None:
+    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ[var] = str(_args.blas_threads)
 
 import numpy as np  # noqa: E402
 import scipy.linalg  # noqa: E402
@@ -46,7 +57,7 @@ RK45_RTOL = 1e-10
 
 # ---------------------------------------------------------------- models
 def _stand_in_model(n_segments: int) -> tuple[np.ndarray, np.ndarray]:
-    """Synthetic stand-in for the tether linearization (delete once the real API exists).
+    """Synthetic stand-in for the tether linearization (written before the real API existed; deletable).
 
     3(n+1) lightly damped oscillators (ζ = 1e-3, one mode at ζ = −2e-3 like the paper's
     aerodynamically unstable mode), frequencies log-spaced from 2e-3 rad/s to 0.5·n rad/s
@@ -79,7 +90,7 @@ def load_model(n_segments: int, stand_in: bool) -> tuple[np.ndarray, np.ndarray,
             lin = linearize(m, eq)
             return np.asarray(lin.A, float), np.asarray(lin.B, float), "paper_1994 linearization"
     A, B = _stand_in_model(n_segments)
-    return A, B, "SYNTHETIC STAND-IN (tether_ocp API not importable)"
+    return A, B, "SYNTHETIC STAND-IN" + ("" if stand_in else " (tether_ocp API not importable)")
 
 
 def problem(A: np.ndarray, B: np.ndarray):
@@ -104,10 +115,11 @@ def solve_rk45(A, B, Q, R, S_f, z_f, cap: float):
     G = B @ np.linalg.solve(R, B.T)
     tau = np.arange(0.0, HORIZON + GRID_STEP / 2, GRID_STEP)
     start = time.perf_counter()
-    calls = [0]
+    calls, reached = [0], [0.0]
 
-    def rhs(_, y):
+    def rhs(tau_, y):
         calls[0] += 1
+        reached[0] = max(reached[0], tau_)
         if calls[0] % 200 == 0 and time.perf_counter() - start > cap:
             raise _Timeout
         S = y[: n * n].reshape(n, n)
@@ -122,18 +134,23 @@ def solve_rk45(A, B, Q, R, S_f, z_f, cap: float):
             sol = solve_ivp(rhs, (0.0, HORIZON), y0, method="RK45", t_eval=tau, rtol=RK45_RTOL,
                             atol=1e-12 * np.max(np.abs(S_f)))
     except _Timeout:
-        return None, None, f"stopped by the {cap:g} s cap after {calls[0]} RHS calls"
+        return None, None, (f"stopped by the {cap:g} s cap after {calls[0]} RHS calls, "
+                            f"at τ = {reached[0]:.0f} of {HORIZON:g} s")
     if not sol.success or sol.y.shape[1] != len(tau) or not np.all(np.isfinite(sol.y)):
-        return None, None, f"failed: {sol.message} ({calls[0]} RHS calls)"
+        return None, None, f"failed: {sol.message} ({calls[0]} RHS calls, τ = {reached[0]:.0f} s)"
     Y = sol.y.T[::-1]  # ascending t
     return Y[:, : n * n].reshape(-1, n, n), Y[:, n * n :], f"ok, {calls[0]} RHS calls"
 
 
 # ---------------------------------------------------------------- independent reference
-def hamiltonian_reference(A, B, Q, R, S_f, z_f, taus, max_substeps=20000):
-    """``S(τ), s(τ)`` at the requested backward times by the re-orthonormalized Hamiltonian exponential.
+def hamiltonian_reference(A, B, Q, R, S_f, z_f, taus, budget=15.0):
+    """``S(τ), s(τ)`` at the requested backward times from the Hamiltonian exponential.
 
-    Returns a dict τ -> (S, s) for the times reachable within ``max_substeps`` substeps.
+    With ``Φ = e^{−H̃h}`` (scipy ``expm``) the exact step is the linear-fractional map
+    ``S̃ ← (Φ₂₁ + Φ₂₂S̃)(Φ₁₁ + Φ₁₂S̃)⁻¹`` (Davison–Maki restarted every substep ``h ≤ 1/ρ(H̃)``).
+    It shares no code and no algebra with the scattering/doubling form of the package. (A QR-
+    orthonormalized subspace ``S = Y X⁻¹`` was tried first and loses ``ε·cond(S)`` ≈ 1e-7 here.)
+    Returns a dict τ -> (S, s) for the times reached within ``budget`` seconds of wall time.
     """
     n = A.shape[0]
     N = n + 1
@@ -144,25 +161,23 @@ def hamiltonian_reference(A, B, Q, R, S_f, z_f, taus, max_substeps=20000):
     Gt[:n, :n] = G
     Qt = np.zeros((N, N))
     Qt[:n, :n] = Q
-    Sft = np.zeros((N, N))
-    Sft[:n, :n], Sft[:n, n], Sft[n, :n], Sft[n, n] = S_f, -S_f @ z_f, -S_f @ z_f, z_f @ S_f @ z_f
+    St = np.zeros((N, N))
+    St[:n, :n], St[:n, n], St[n, :n], St[n, n] = S_f, -S_f @ z_f, -S_f @ z_f, z_f @ S_f @ z_f
     H = np.block([[At, -Gt], [-Qt, -At.T]])
     rho = max(float(np.max(np.abs(np.linalg.eigvals(H).real))), 1e-6)
-    h = min(GRID_STEP, 1.0 / rho)  # cond(e^{−Hh}) ≲ e² per substep
-    h = GRID_STEP / np.ceil(GRID_STEP / h)
+    h = GRID_STEP / np.ceil(GRID_STEP / min(GRID_STEP, 1.0 / rho))
     Phi = scipy.linalg.expm(-H * h)
-    Z = np.vstack([np.eye(N), Sft])
-    out, tau = {}, 0.0
+    out, tau, start = {}, 0.0, time.perf_counter()
     for target in sorted(taus):
-        k = int(round((target - tau) / h))
-        if tau / h + k > max_substeps:
-            break
-        for _ in range(k):
-            Z = np.linalg.qr(Phi @ Z)[0]
+        for _ in range(int(round((target - tau) / h))):
+            X = Phi[:N, :N] + Phi[:N, N:] @ St
+            Y = Phi[N:, :N] + Phi[N:, N:] @ St
+            St = np.linalg.solve(X.T, Y.T).T
+            St = 0.5 * (St + St.T)
+            if time.perf_counter() - start > budget:
+                return out
         tau = target
-        St = Z[N:] @ np.linalg.inv(Z[:N])
-        St = 0.5 * (St + St.T)
-        out[target] = (St[:n, :n], -St[:n, n])
+        out[target] = (St[:n, :n].copy(), -St[:n, n].copy())
     return out
 
 
@@ -194,6 +209,10 @@ def run(n_segments: int, stand_in: bool, cap: float, repeats: int) -> dict:
         print(f"           vs Hamiltonian at τ = {tau:6.0f} s: rel. err S {eS:.2e}, s {es:.2e}")
     if len(ref) < len(taus):
         print(f"           (Hamiltonian reference too costly beyond τ = {max(ref) if ref else 0:g} s)")
+    A_ulp = A * (1 + np.finfo(float).eps * np.random.default_rng(0).standard_normal(A.shape))
+    floor = rel(solve_exact(A_ulp, B, Q, R, S_f, z_f).S_grid[0], lq.S_grid[0])
+    print(f"           cond S(t0) = {float(np.linalg.cond(lq.S_grid[0])):.2g}; conditioning: A perturbed by "
+          f"1 ulp moves S(t0) by {floor:.1e} (relative)")
     sym = max(float(np.max(np.abs(S - S.T))) for S in lq.S_grid)
     min_eig = min(float(np.linalg.eigvalsh(S).min()) for S in lq.S_grid)
     print(f"           max |S − Sᵀ| = {sym:.1e}, min eig S = {min_eig:.3g}, finite: {bool(np.all(np.isfinite(lq.S_grid)))}")
@@ -218,11 +237,7 @@ def run(n_segments: int, stand_in: bool, cap: float, repeats: int) -> dict:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--stand-in", action="store_true", help="use the synthetic stand-in model")
-    ap.add_argument("--rk45-cap", type=float, default=45.0, help="wall-time cap of one RK45 run [s]")
-    ap.add_argument("--segments", type=int, nargs="+", default=[1, 10, 20])
-    args = ap.parse_args()
+    args = _args
     print(f"Riccati bench: horizon {HORIZON:g} s, grid {GRID_STEP:g} s, Q = I, R = I, S_f = 100 I; "
           f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')}")
     results = [run(n, args.stand_in, args.rk45_cap, repeats=5 if n == 1 else 3) for n in args.segments]

@@ -1,0 +1,340 @@
+"""Benchmark of the OSQP linear MPC: step time, tolerance needed for 1 % input accuracy, baselines.
+
+Question: how long does one :class:`tether_ocp.mpc.LinearMPC` step take on the one-segment
+tether model (12 states, 3 aerodynamic inputs, |δ| <= 0.35 rad, 10 s samples) for horizons 20,
+50 and 100, compared with solving the same QP by Ipopt each step (warm-started, via CasADi) and
+with the LQR gain product u = u_eq − K (x − x_eq); and which OSQP tolerance keeps the applied
+input within 1 % of its bound range of the accurate QP solution while the inputs saturate.
+
+Setup: a closed loop of `steps` samples on the exact ZOH discretization of the linear model (the
+plant equals the prediction model, so timing is not blurred by model error), started from a
+disturbance whose (unconstrained) LQR move is `kick_factor` x the deflection limit and kicked by a
+second one halfway, so the inputs saturate part of the time. Weights: Bryson's rule
+Q = diag(1/x_scale²), R = I/0.35²; Riccati terminal weight; the state bound ε ≥ 0 on the tether
+stretch. The "accurate" input is Ipopt's solution (tol 1e-10) of the same QP at the same state.
+A last, harder run (LQR demand 2x) drives ε to its bound, to show what an active state bound costs.
+
+Targets (from the project brief): median <= 1 ms at horizon 20 and <= 3 ms at 100; 95th percentile
+<= 3x median; >= 20x faster than Ipopt per step; at a tolerance meeting the 1 % accuracy.
+
+Run: ``.venv/bin/python bench/mpc.py`` (the paper model when ``tether_ocp.build_model`` exists,
+else the synthetic stand-in), ``--stand-in`` to force the stand-in, ``--steps N``. Prints tables;
+writes nothing. Step times are wall clock (``perf_counter``) and thread CPU time
+(``thread_time``), the latter being robust to other processes sharing the machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+import scipy.linalg
+
+from tether_ocp.mpc import LinearMPC, discretize_zoh
+
+HORIZONS = (20, 50, 100)
+EPS_SWEEP = (1e-3, 3e-4, 1e-4, 3e-5, 1e-5)  # eps_abs = eps_rel; 1e-3 is OSQP's default
+ACCURACY_TARGET = 0.01  # of the input bound range
+DEFLECTION_LIMIT = 0.35  # rad
+
+
+@dataclass(frozen=True)
+class Case:
+    """A linear model with its operating point, weights, bounds and closed-loop disturbances."""
+
+    name: str
+    A: np.ndarray
+    B: np.ndarray
+    x_eq: np.ndarray
+    u_eq: np.ndarray
+    x_min: np.ndarray
+    x_scale: np.ndarray
+    dt: float
+    kick_states: tuple[int, ...]
+    kick_factor: float
+
+    @property
+    def Q(self) -> np.ndarray:
+        return np.diag(1.0 / self.x_scale**2)
+
+    @property
+    def R(self) -> np.ndarray:
+        return np.eye(self.B.shape[1]) / DEFLECTION_LIMIT**2
+
+
+# ---------------------------------------------------------------- models
+def stand_in_case() -> Case:
+    """Synthetic 12-state, 3-input stand-in for the one-segment tether model (delete once the paper model runs).
+
+    Six lightly damped mode pairs at 2e-3 (slightly unstable), 2.2e-3, 1.6e-2 (slightly unstable),
+    5e-2, 0.1 and 0.14 rad/s, mixed by a near-orthogonal similarity and scaled to SI-like state
+    magnitudes (angles ~1e-2 rad, stretch ~1 m, velocities ~0.1 m/s, rates ~1e-3 rad/s).
+    """
+    rng = np.random.default_rng(3)
+    pairs = [(2.0e-3, 2e-5), (2.2e-3, -1e-5), (1.6e-2, 1e-4), (5e-2, -2.5e-3), (0.10, -2e-3), (0.14, -3e-3)]
+    Am = np.zeros((12, 12))
+    for i, (w, s) in enumerate(pairs):
+        Am[2 * i : 2 * i + 2, 2 * i : 2 * i + 2] = [[s, w], [-w, s]]
+    T, _ = np.linalg.qr(rng.standard_normal((12, 12)))
+    T = T @ (np.eye(12) + 0.05 * rng.standard_normal((12, 12)))
+    x_scale = np.array([1e-2, 1e-2, 1.0, 1e-2, 1e-2, 1e-2, 0.1, 0.1, 0.1, 1e-3, 1e-3, 1e-3])
+    S = np.diag(x_scale) @ T
+    A = S @ Am @ np.linalg.inv(S)
+    B = S @ (rng.standard_normal((12, 3)) * np.repeat([1e-3, 1e-3, 3e-3, 3e-3, 5e-3, 5e-3], 2)[:, None])
+    x_eq = np.zeros(12)
+    x_eq[2] = 5.0  # a stretched tether, so that ε >= 0 can be imposed
+    x_min = np.full(12, -np.inf)
+    x_min[2] = 0.0
+    return Case("stand-in (synthetic 12-state)", A, B, x_eq, np.zeros(3), x_min, x_scale, 10.0,
+                kick_states=tuple(range(12)), kick_factor=3.0)
+
+
+def paper_case() -> Case:
+    """The one-segment tether model of No & Cochran (1994), aerodynamic control, via the package API.
+
+    Weights: the package's Bryson limits (:func:`tether_ocp.weights.max_state_vector`). The kicks
+    are libration disturbances (tether angles φ1, θ1 and rates v1, v2): the aerodynamic surfaces
+    barely reach the attitude states at 10 s sampling, so only a libration makes them saturate.
+    A 1.5x LQR demand is about half a degree of tether angle with ~80 m/s (8e-4 rad/s) of swing rate.
+    """
+    from tether_ocp import build_model, find_equilibrium, linearize, paper_1994
+    from tether_ocp.weights import max_state_vector
+
+    model = build_model(paper_1994(), n_segments=1, control="aero")
+    eq = find_equilibrium(model)
+    lin = linearize(model, eq)
+    x_min = np.full(model.nx, -np.inf)
+    x_min[model.idx_eps(1)] = 0.0  # tether slack constraint ε ≥ 0 (absolute)
+    kick = (model.idx_phi(1), model.idx_theta(1), model.idx_v(1, 1), model.idx_v(1, 2))
+    return Case("paper 1994, n=1, aero", np.asarray(lin.A), np.asarray(lin.B), np.asarray(eq.x), np.asarray(eq.u),
+                x_min, max_state_vector(model, eq.x), 10.0, kick_states=kick, kick_factor=1.5)
+
+
+def load_case(force_stand_in: bool) -> Case:
+    if not force_stand_in:
+        try:
+            return paper_case()
+        except ImportError as exc:  # before the model API existed
+            print(f"(paper model unavailable: {exc}; using the stand-in)")
+    return stand_in_case()
+
+
+# ---------------------------------------------------------------- controllers
+def lqr_gain(case: Case) -> np.ndarray:
+    Ad, Bd = discretize_zoh(case.A, case.B, case.dt)
+    P = scipy.linalg.solve_discrete_are(Ad, Bd, case.Q, case.R)
+    return np.linalg.solve(case.R + Bd.T @ P @ Bd, Bd.T @ P @ Ad)
+
+
+def make_mpc(case: Case, horizon: int, **options) -> LinearMPC:
+    u_lim = np.full(case.B.shape[1], DEFLECTION_LIMIT)
+    return LinearMPC(case.A, case.B, case.Q, case.R, dt=case.dt, horizon=horizon, x_eq=case.x_eq, u_eq=case.u_eq,
+                     u_min=case.u_eq - u_lim, u_max=case.u_eq + u_lim, x_min=case.x_min, **options)
+
+
+class IpoptQP:
+    """The MPC's QP written with CasADi and solved by Ipopt, warm-started from the previous solution."""
+
+    def __init__(self, mpc: LinearMPC) -> None:
+        n, m, N = mpc.n_states, mpc.n_inputs, mpc.horizon
+        X, U, x0 = ca.SX.sym("X", n, N + 1), ca.SX.sym("U", m, N), ca.SX.sym("x0", n)
+        Q, R, P, Ad, Bd = (ca.DM(a) for a in (mpc.Q, mpc.R, mpc.terminal_cost, mpc.Ad, mpc.Bd))
+        J = sum(ca.bilin(Q, X[:, k]) + ca.bilin(R, U[:, k]) for k in range(N)) + ca.bilin(P, X[:, N])
+        g = [X[:, 0] - x0] + [X[:, k + 1] - Ad @ X[:, k] - Bd @ U[:, k] for k in range(N)]
+        w = ca.vertcat(ca.vec(X), ca.vec(U))
+        opts = {"print_time": False, "ipopt": {
+            "print_level": 0, "sb": "yes", "hessian_constant": "yes", "jac_c_constant": "yes", "jac_d_constant": "yes",
+            "warm_start_init_point": "yes", "warm_start_bound_push": 1e-9, "warm_start_mult_bound_push": 1e-9,
+            "mu_init": 1e-4, "tol": 1e-10,
+        }}
+        self.solver = ca.nlpsol("mpc_qp", "ipopt", {"x": w, "p": x0, "f": J, "g": ca.vertcat(*g)}, opts)
+        lo_x = np.tile(np.where(np.isfinite(mpc.x_min), mpc.x_min - mpc.x_eq, -np.inf), (N + 1, 1))
+        lo_x[0] = -np.inf  # the measured state is not constrained
+        hi_x = np.full((N + 1, n), np.inf)
+        self.lbx = np.concatenate([lo_x.ravel(), np.tile(mpc.u_min - mpc.u_eq, N)])
+        self.ubx = np.concatenate([hi_x.ravel(), np.tile(mpc.u_max - mpc.u_eq, N)])
+        self.n_g = (N + 1) * n
+        self.mpc, self.warm = mpc, None
+
+    def __call__(self, x: np.ndarray) -> tuple[np.ndarray, int, bool]:
+        mpc = self.mpc
+        args = dict(p=x - mpc.x_eq, lbx=self.lbx, ubx=self.ubx, lbg=np.zeros(self.n_g), ubg=np.zeros(self.n_g))
+        if self.warm is not None:
+            args.update(self.warm)
+        sol = self.solver(**args)
+        self.warm = dict(x0=sol["x"], lam_x0=sol["lam_x"], lam_g0=sol["lam_g"])
+        du = np.asarray(sol["x"]).ravel()[(mpc.horizon + 1) * mpc.n_states :][: mpc.n_inputs]
+        stats = self.solver.stats()
+        return mpc.u_eq + du, int(stats["iter_count"]), bool(stats["success"])
+
+
+# ---------------------------------------------------------------- closed loop
+def disturbances(case: Case, K: np.ndarray, factor: float) -> tuple[np.ndarray, np.ndarray]:
+    """Two random deviations of the states `case.kick_states` whose LQR moves are `factor` x the limit."""
+    rng = np.random.default_rng(0)
+    out = []
+    for _ in range(2):
+        d = np.zeros(case.x_scale.size)
+        d[list(case.kick_states)] = case.x_scale[list(case.kick_states)] * rng.standard_normal(len(case.kick_states))
+        out.append(d * (factor * DEFLECTION_LIMIT / np.max(np.abs(K @ d))))
+    return out[0], out[1]
+
+
+@dataclass(frozen=True)
+class Run:
+    wall: np.ndarray  # s per step
+    cpu: np.ndarray
+    u: np.ndarray  # (steps, m)
+    x: np.ndarray  # (steps, n) states at which each move was computed
+    iterations: np.ndarray
+    success: np.ndarray
+    saturated: np.ndarray
+
+
+def closed_loop(case: Case, control, steps: int, kicks) -> Run:
+    """Drive the ZOH plant with `control(x) -> (u, iterations, success)` and time each call."""
+    Ad, Bd = discretize_zoh(case.A, case.B, case.dt)
+    x = case.x_eq + kicks[0]
+    wall, cpu, us, xs, its, ok = [], [], [], [], [], []
+    for k in range(steps):
+        if k == steps // 2:
+            x = x + kicks[1]
+        c0, w0 = time.thread_time(), time.perf_counter()
+        u, it, success = control(x)
+        wall.append(time.perf_counter() - w0)
+        cpu.append(time.thread_time() - c0)
+        us.append(u), xs.append(x), its.append(it), ok.append(success)
+        x = case.x_eq + Ad @ (x - case.x_eq) + Bd @ (u - case.u_eq)
+    us = np.array(us)
+    sat = np.any(np.abs(us - case.u_eq) > DEFLECTION_LIMIT * (1 - 1e-6), axis=1)
+    return Run(np.array(wall), np.array(cpu), us, np.array(xs), np.array(its), np.array(ok), sat)
+
+
+def mpc_control(mpc: LinearMPC):
+    def control(x):
+        s = mpc.step(x)
+        return s.u, s.iterations, s.success
+    return control
+
+
+def accuracy_run(case: Case, mpc: LinearMPC, ipopt: "IpoptQP", steps: int, kicks) -> tuple[Run, np.ndarray, Run]:
+    """Closed loop with `mpc`; at every state also solve the QP with Ipopt: (run, input error, Ipopt timings)."""
+    ipopt.warm = None
+    ref_u, ref_wall, ref_ok = [], [], []
+
+    def control(x):
+        s = mpc.step(x)
+        w0 = time.perf_counter()
+        u, _, ok = ipopt(x)
+        ref_wall.append(time.perf_counter() - w0), ref_u.append(u), ref_ok.append(ok)
+        return s.u, s.iterations, s.success
+
+    r = closed_loop(case, control, steps, kicks)
+    err = np.max(np.abs(r.u - np.array(ref_u)), axis=1) / (2 * DEFLECTION_LIMIT)
+    ri = Run(np.array(ref_wall), np.array(ref_wall), np.array(ref_u), r.x, np.zeros(steps), np.array(ref_ok), r.saturated)
+    return r, err, ri
+
+
+def ms(a: np.ndarray) -> str:
+    return f"{1e3 * np.median(a):7.3f} {1e3 * np.percentile(a, 95):7.3f} {1e3 * np.max(a):8.2f}"
+
+
+# ---------------------------------------------------------------- main
+def run(case: Case, steps: int, slack_factor: float | None = 2.0) -> dict:
+    """Tolerance sweep, timing table and targets; returns the numbers as a dict (also printed)."""
+    K = lqr_gain(case)
+    kicks = disturbances(case, K, case.kick_factor)
+    summary = {"case": case.name, "steps": steps, "horizons": {}}
+    print(f"\n== {case.name}: {steps} closed-loop steps of {case.dt:g} s, |u - u_eq| <= {DEFLECTION_LIMIT} rad,"
+          f" kicks at steps 0 and {steps // 2} with LQR demand {case.kick_factor:g}x the limit")
+    print("   kick / x_scale at the kicked states:", np.array2string(
+        kicks[0][list(case.kick_states)] / case.x_scale[list(case.kick_states)], precision=2))
+
+    print("\n-- tolerance sweep (eps_abs = eps_rel = eps): max |u - u_accurate| over the run, % of the bound range;"
+          " accurate = Ipopt (tol 1e-10) at the same states")
+    print("horizon      eps   max err %  p95 err %  iters med/max  saturated  failures  Ipopt ok")
+    chosen, ipopt_wall = {}, {}
+    for N in HORIZONS:
+        ipopt = IpoptQP(make_mpc(case, N))
+        for eps in EPS_SWEEP:
+            r, err, ri = accuracy_run(case, make_mpc(case, N, eps_abs=eps, eps_rel=eps), ipopt, steps, kicks)
+            print(f"{N:7d}  {eps:7.0e}   {100 * err.max():8.3f}  {100 * np.percentile(err, 95):8.3f}"
+                  f"   {int(np.median(r.iterations)):5d}/{int(r.iterations.max()):5d}   {int(r.saturated.sum()):8d}"
+                  f"  {int((~r.success).sum()):8d}  {int(ri.success.sum()):4d}/{steps}")
+            if N not in chosen and err.max() <= ACCURACY_TARGET:
+                chosen[N], ipopt_wall[N] = (eps, float(err.max())), ri.wall
+                break  # the loosest tolerance that meets the target
+        if N not in chosen:
+            chosen[N], ipopt_wall[N] = (EPS_SWEEP[-1], float(err.max())), ri.wall
+
+    clip = lambda u: np.clip(u, case.u_eq - DEFLECTION_LIMIT, case.u_eq + DEFLECTION_LIMIT)
+    lqr_time = closed_loop(case, lambda x: (clip(case.u_eq - K @ (x - case.x_eq)), 0, True), steps, kicks)
+    print("\n-- step time [ms] (median, 95th percentile, worst); OSQP at the loosest eps meeting 1 %;"
+          " Ipopt on the same QP at the same states")
+    print("horizon     eps | OSQP wall               | OSQP CPU                | Ipopt wall              |"
+          " Ipopt/OSQP p95/med  sat  full QP")
+    for N in HORIZONS:
+        eps = chosen[N][0]
+        mpc = make_mpc(case, N, eps_abs=eps, eps_rel=eps)
+        r = closed_loop(case, mpc_control(mpc), steps, kicks)
+        ratio = np.median(ipopt_wall[N]) / np.median(r.wall)
+        spread = np.percentile(r.wall, 95) / np.median(r.wall)
+        n_full = sum(s.state_constrained for s in mpc.history)
+        print(f"{N:7d} {eps:7.0e} | {ms(r.wall)} | {ms(r.cpu)} | {ms(ipopt_wall[N])} | {ratio:9.1f} {spread:7.2f}"
+              f"  {int(r.saturated.sum()):3d}  {n_full:5d}")
+        summary["horizons"][N] = dict(
+            eps=eps, max_input_error=chosen[N][1], osqp_wall_median=float(np.median(r.wall)),
+            osqp_wall_p95=float(np.percentile(r.wall, 95)), osqp_wall_max=float(r.wall.max()),
+            osqp_cpu_median=float(np.median(r.cpu)), osqp_cpu_p95=float(np.percentile(r.cpu, 95)),
+            ipopt_wall_median=float(np.median(ipopt_wall[N])), ipopt_ratio=float(ratio),
+            p95_over_median=float(spread), saturated_steps=int(r.saturated.sum()),
+            osqp_failures=int((~r.success).sum()), full_qp_steps=int(n_full),
+        )
+    print(f"LQR gain product u = u_eq - K (x - x_eq), clipped: median {1e6 * np.median(lqr_time.wall):.1f} us,"
+          f" worst {1e6 * lqr_time.wall.max():.1f} us")
+    summary["lqr_wall_median"] = float(np.median(lqr_time.wall))
+
+    if slack_factor is not None:
+        hard = disturbances(case, K, slack_factor)
+        print(f"\n-- harder run (LQR demand {slack_factor:g}x the limit): how often the state bound is active,"
+              " and what it costs")
+        print("horizon     eps | OSQP wall               | iters med/p95/max   | full QP  failures  min x-x_min")
+        for N in HORIZONS:
+            mpc = make_mpc(case, N, eps_abs=chosen[N][0], eps_rel=chosen[N][0])
+            r = closed_loop(case, mpc_control(mpc), steps, hard)
+            margin = np.min(np.where(np.isfinite(case.x_min), r.x - case.x_min, np.inf))
+            print(f"{N:7d} {chosen[N][0]:7.0e} | {ms(r.wall)} | {int(np.median(r.iterations)):5d}"
+                  f" {int(np.percentile(r.iterations, 95)):5d} {int(r.iterations.max()):5d}   |"
+                  f" {sum(s.state_constrained for s in mpc.history):5d}  {int((~r.success).sum()):6d}    {margin:.3g}")
+
+    print("\n-- targets")
+    h = summary["horizons"]
+    checks = [
+        ("median <= 1 ms at horizon 20", h[20]["osqp_wall_median"] <= 1e-3, h[20]["osqp_cpu_median"] <= 1e-3),
+        ("median <= 3 ms at horizon 100", h[100]["osqp_wall_median"] <= 3e-3, h[100]["osqp_cpu_median"] <= 3e-3),
+        ("p95 <= 3x median (all horizons)", all(v["p95_over_median"] <= 3 for v in h.values()),
+         all(v["osqp_cpu_p95"] <= 3 * v["osqp_cpu_median"] for v in h.values())),
+        (">= 20x faster than Ipopt per step (all horizons)", all(v["ipopt_ratio"] >= 20 for v in h.values()), None),
+        ("input within 1 % of the accurate QP", all(v["max_input_error"] <= ACCURACY_TARGET for v in h.values()), None),
+    ]
+    for text, wall_ok, cpu_ok in checks:
+        extra = "" if cpu_ok is None else f"  (on CPU time: {'met' if cpu_ok else 'NOT met'})"
+        print(f"  {'met    ' if wall_ok else 'NOT met'}  {text}{extra}")
+    return summary
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--stand-in", action="store_true", help="use the synthetic stand-in model")
+    parser.add_argument("--steps", type=int, default=200, help="closed-loop samples per run (default 200)")
+    args = parser.parse_args()
+    t0 = time.perf_counter()
+    run(load_case(args.stand_in), args.steps)
+    print(f"\n(total bench time {time.perf_counter() - t0:.0f} s)")
+
+
+if __name__ == "__main__":
+    main()
