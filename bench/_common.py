@@ -30,3 +30,12 @@ def median_time(fn: Callable[[], object], repeat: int = 7, min_time: float = 0.2
 
 def fmt_time(s: float) -> str:
     return f"{s * 1e6:8.1f} us" if s < 1e-3 else f"{s * 1e3:8.2f} ms" if s < 1 else f"{s:8.2f} s "
+
+
+def error_relative_to_excursion(x, ref, x_eq) -> float:
+    """max over time and states of |x - ref| / (the state's excursion max |ref - x_eq|), over states that move."""
+    import numpy as np
+
+    exc = np.max(np.abs(ref - x_eq), axis=0)
+    keep = exc > 1e-12 * np.max(exc)
+    return float(np.max(np.abs(x - ref)[:, keep] / exc[keep]))

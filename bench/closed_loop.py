@@ -14,28 +14,13 @@ import time
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from _common import fmt_time, median_time
+from _common import error_relative_to_excursion, fmt_time, median_time
+from tether_ocp.paper_data import paper_perturbed_state
 from tether_ocp import StateFeedback, build_model, find_equilibrium, linearize, paper_1994, simulate
 from tether_ocp.lqr import bryson, lqr
 from tether_ocp.weights import max_control_vector, max_state_vector
 
 CAP = 180.0
-
-
-def perturbed(m, x_eq):
-    x0 = x_eq.copy()
-    L = m.sigma[0] + x0[m.idx_eps(1)]
-    x0[m.idx_v(1, 1)] = L * 1e-4
-    x0[m.idx_v(1, 2)] = -L * 1e-4
-    x0[m.idx_rates.start + 1] = 0.01
-    x0[m.idx_rates.start + 2] = 0.01
-    return x0
-
-
-def error(x, ref, x_eq):
-    exc = np.max(np.abs(ref - x_eq), axis=0)
-    keep = exc > 1e-12 * np.max(exc)
-    return float(np.max(np.abs(x - ref)[:, keep] / exc[keep]))
 
 
 def main() -> None:
@@ -47,13 +32,13 @@ def main() -> None:
         Q, R = bryson(max_state_vector(m, eq.x), max_control_vector(m))
         K = lqr(lin.A, lin.B, Q, R).K
         law = StateFeedback(K, eq.x, eq.u)
-        x0 = perturbed(m, eq.x)
+        x0 = paper_perturbed_state(m, eq.x)
         T = 2 * m.params.orbit.period
         grid = np.linspace(0.0, T, 201)
         ref = simulate(m, x0, T, law, t_eval=grid, rtol=1e-13).x
         ours = simulate(m, x0, T, law, t_eval=grid)
         t_ours = median_time(lambda: simulate(m, x0, T, law, t_eval=grid), repeat=3, min_time=0.0)
-        e_ours = error(ours.x, ref, eq.x)
+        e_ours = error_relative_to_excursion(ours.x, ref, eq.x)
         f = m.f
 
         def rhs(t, x):
@@ -65,7 +50,7 @@ def main() -> None:
             t0 = time.perf_counter()
             sol = solve_ivp(rhs, (0.0, T), x0, method="RK45", t_eval=grid, rtol=rtol, atol=atol * rtol)
             dt = time.perf_counter() - t0
-            e = error(sol.y.T, ref, eq.x) if sol.success and sol.y.shape[1] == grid.size else np.inf
+            e = error_relative_to_excursion(sol.y.T, ref, eq.x) if sol.success and sol.y.shape[1] == grid.size else np.inf
             if e <= e_ours or dt > CAP:
                 break
         rows.append((n, m.nx, t_ours, e_ours, dt, e, rtol, sol.nfev))

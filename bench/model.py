@@ -16,7 +16,8 @@ import time
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from _common import fmt_time, median_time
+from _common import error_relative_to_excursion, fmt_time, median_time
+from tether_ocp.paper_data import paper_perturbed_state
 from tether_ocp import build_model, find_equilibrium, paper_1994, simulate
 
 QUICK = "--quick" in sys.argv
@@ -25,28 +26,12 @@ ORBITS = 0.5 if QUICK else 2.0
 RK45_CAP = 120.0
 
 
-def perturbed(m, x_eq):
-    x0 = x_eq.copy()
-    L = m.sigma[0] + x0[m.idx_eps(1)]
-    x0[m.idx_v(1, 1)] = L * 1e-4
-    x0[m.idx_v(1, 2)] = -L * 1e-4
-    x0[m.idx_rates.start + 1] = 0.01
-    x0[m.idx_rates.start + 2] = 0.01
-    return x0
-
-
-def error(x, ref, x_eq):
-    exc = np.max(np.abs(ref - x_eq), axis=0)
-    keep = exc > 0
-    return float(np.max(np.abs(x - ref)[:, keep] / exc[keep]))
-
-
 def main() -> None:
     rows = []
     for n in NS:
         m = build_model(paper_1994(), n, "aero")
         eq = find_equilibrium(m)
-        x0 = perturbed(m, eq.x)
+        x0 = paper_perturbed_state(m, eq.x)
         u0 = np.zeros(m.nu)
         t_f = median_time(lambda: m.f(x0, u0))
         jac = m.jacobians()
@@ -57,7 +42,7 @@ def main() -> None:
         t0 = time.perf_counter()
         ours = simulate(m, x0, T, t_eval=grid)
         t_sim = min(time.perf_counter() - t0, median_time(lambda: simulate(m, x0, T, t_eval=grid), repeat=3, min_time=0.0))
-        e_ours = error(ours.x, ref, eq.x)
+        e_ours = error_relative_to_excursion(ours.x, ref, eq.x)
         f = m.f
         rhs = lambda t, x: np.array(f(x, u0)).ravel()  # noqa: E731
         atol = 1e-3 * np.maximum(np.abs(x0 - eq.x), 1e-6)
@@ -66,7 +51,7 @@ def main() -> None:
             t0 = time.perf_counter()
             sol = solve_ivp(rhs, (0.0, T), x0, method="RK45", t_eval=grid, rtol=rtol, atol=atol * rtol)
             dt = time.perf_counter() - t0
-            e = error(sol.y.T, ref, eq.x) if sol.success else np.inf
+            e = error_relative_to_excursion(sol.y.T, ref, eq.x) if sol.success else np.inf
             rk = (rtol, dt, e, sol.nfev)
             if e <= e_ours or dt > RK45_CAP:
                 break

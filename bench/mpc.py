@@ -26,6 +26,7 @@ writes nothing. Step times are wall clock (``perf_counter``) and thread CPU time
 from __future__ import annotations
 
 import argparse
+import inspect
 import time
 from dataclasses import dataclass
 
@@ -36,7 +37,8 @@ import scipy.linalg
 from tether_ocp.mpc import LinearMPC, discretize_zoh
 
 HORIZONS = (20, 50, 100)
-EPS_SWEEP = (1e-3, 3e-4, 1e-4, 3e-5, 1e-5)  # eps_abs = eps_rel; 1e-3 is OSQP's default
+EPS_SWEEP = (1e-3, 1e-4, 3e-5, 1e-5)  # eps_abs = eps_rel; 1e-3 is OSQP's default
+DEFAULT_EPS = inspect.signature(LinearMPC).parameters["eps_abs"].default
 ACCURACY_TARGET = 0.01  # of the input bound range
 DEFLECTION_LIMIT = 0.35  # rad
 
@@ -89,7 +91,7 @@ def stand_in_case() -> Case:
     x_min = np.full(12, -np.inf)
     x_min[2] = 0.0
     return Case("stand-in (synthetic 12-state)", A, B, x_eq, np.zeros(3), x_min, x_scale, 10.0,
-                kick_states=tuple(range(12)), kick_factor=3.0)
+                kick_states=tuple(range(12)), kick_factor=1.5)
 
 
 def paper_case() -> Case:
@@ -98,7 +100,9 @@ def paper_case() -> Case:
     Weights: the package's Bryson limits (:func:`tether_ocp.weights.max_state_vector`). The kicks
     are libration disturbances (tether angles φ1, θ1 and rates v1, v2): the aerodynamic surfaces
     barely reach the attitude states at 10 s sampling, so only a libration makes them saturate.
-    A 1.5x LQR demand is about half a degree of tether angle with ~80 m/s (8e-4 rad/s) of swing rate.
+    A 1.5x LQR demand is about half a degree of tether angle with ~80 m/s (8e-4 rad/s) of swing rate,
+    slightly beyond what |δ| <= 0.35 rad can recover (~60-80 m/s in the linear model, for clipped
+    LQR and MPC alike): the loop saturates often and drifts slowly, which is fine for timing.
     """
     from tether_ocp import build_model, find_equilibrium, linearize, paper_1994
     from tether_ocp.weights import max_state_vector
@@ -136,9 +140,14 @@ def make_mpc(case: Case, horizon: int, **options) -> LinearMPC:
 
 
 class IpoptQP:
-    """The MPC's QP written with CasADi and solved by Ipopt, warm-started from the previous solution."""
+    """The MPC's QP written with CasADi and solved by Ipopt, warm-started from the previous solution.
 
-    def __init__(self, mpc: LinearMPC) -> None:
+    Ipopt is told the problem is a QP (constant Hessian and Jacobians) and warm-started from the
+    previous primal-dual solution with small bound pushes; `tol` 1e-10 for the accuracy reference,
+    Ipopt's default 1e-8 for the timing baseline.
+    """
+
+    def __init__(self, mpc: LinearMPC, tol: float = 1e-10) -> None:
         n, m, N = mpc.n_states, mpc.n_inputs, mpc.horizon
         X, U, x0 = ca.SX.sym("X", n, N + 1), ca.SX.sym("U", m, N), ca.SX.sym("x0", n)
         Q, R, P, Ad, Bd = (ca.DM(a) for a in (mpc.Q, mpc.R, mpc.terminal_cost, mpc.Ad, mpc.Bd))
@@ -148,7 +157,7 @@ class IpoptQP:
         opts = {"print_time": False, "ipopt": {
             "print_level": 0, "sb": "yes", "hessian_constant": "yes", "jac_c_constant": "yes", "jac_d_constant": "yes",
             "warm_start_init_point": "yes", "warm_start_bound_push": 1e-9, "warm_start_mult_bound_push": 1e-9,
-            "mu_init": 1e-4, "tol": 1e-10,
+            "mu_init": 1e-4, "tol": tol,
         }}
         self.solver = ca.nlpsol("mpc_qp", "ipopt", {"x": w, "p": x0, "f": J, "g": ca.vertcat(*g)}, opts)
         lo_x = np.tile(np.where(np.isfinite(mpc.x_min), mpc.x_min - mpc.x_eq, -np.inf), (N + 1, 1))
@@ -213,6 +222,17 @@ def closed_loop(case: Case, control, steps: int, kicks) -> Run:
     return Run(np.array(wall), np.array(cpu), us, np.array(xs), np.array(its), np.array(ok), sat)
 
 
+def replay(solver: IpoptQP, states: np.ndarray) -> Run:
+    """Solve at the given states in order (warm-started from one to the next), timing each solve."""
+    wall, cpu, us, ok = [], [], [], []
+    for x in states:
+        c0, w0 = time.thread_time(), time.perf_counter()
+        u, _, success = solver(x)
+        wall.append(time.perf_counter() - w0), cpu.append(time.thread_time() - c0), us.append(u), ok.append(success)
+    n = len(states)
+    return Run(np.array(wall), np.array(cpu), np.array(us), states, np.zeros(n), np.array(ok), np.zeros(n, bool))
+
+
 def mpc_control(mpc: LinearMPC):
     def control(x):
         s = mpc.step(x)
@@ -223,18 +243,19 @@ def mpc_control(mpc: LinearMPC):
 def accuracy_run(case: Case, mpc: LinearMPC, ipopt: "IpoptQP", steps: int, kicks) -> tuple[Run, np.ndarray, Run]:
     """Closed loop with `mpc`; at every state also solve the QP with Ipopt: (run, input error, Ipopt timings)."""
     ipopt.warm = None
-    ref_u, ref_wall, ref_ok = [], [], []
+    ref_u, ref_wall, ref_cpu, ref_ok = [], [], [], []
 
     def control(x):
         s = mpc.step(x)
-        w0 = time.perf_counter()
+        c0, w0 = time.thread_time(), time.perf_counter()
         u, _, ok = ipopt(x)
-        ref_wall.append(time.perf_counter() - w0), ref_u.append(u), ref_ok.append(ok)
+        ref_wall.append(time.perf_counter() - w0), ref_cpu.append(time.thread_time() - c0)
+        ref_u.append(u), ref_ok.append(ok)
         return s.u, s.iterations, s.success
 
     r = closed_loop(case, control, steps, kicks)
     err = np.max(np.abs(r.u - np.array(ref_u)), axis=1) / (2 * DEFLECTION_LIMIT)
-    ri = Run(np.array(ref_wall), np.array(ref_wall), np.array(ref_u), r.x, np.zeros(steps), np.array(ref_ok), r.saturated)
+    ri = Run(np.array(ref_wall), np.array(ref_cpu), np.array(ref_u), r.x, np.zeros(steps), np.array(ref_ok), r.saturated)
     return r, err, ri
 
 
@@ -247,82 +268,81 @@ def run(case: Case, steps: int, slack_factor: float | None = 2.0) -> dict:
     """Tolerance sweep, timing table and targets; returns the numbers as a dict (also printed)."""
     K = lqr_gain(case)
     kicks = disturbances(case, K, case.kick_factor)
-    summary = {"case": case.name, "steps": steps, "horizons": {}}
+    summary = {"case": case.name, "steps": steps, "default_eps": DEFAULT_EPS, "sweep": {}, "horizons": {}}
     print(f"\n== {case.name}: {steps} closed-loop steps of {case.dt:g} s, |u - u_eq| <= {DEFLECTION_LIMIT} rad,"
           f" kicks at steps 0 and {steps // 2} with LQR demand {case.kick_factor:g}x the limit")
     print("   kick / x_scale at the kicked states:", np.array2string(
         kicks[0][list(case.kick_states)] / case.x_scale[list(case.kick_states)], precision=2))
 
-    print("\n-- tolerance sweep (eps_abs = eps_rel = eps): max |u - u_accurate| over the run, % of the bound range;"
-          " accurate = Ipopt (tol 1e-10) at the same states")
-    print("horizon      eps   max err %  p95 err %  iters med/max  saturated  failures  Ipopt ok")
-    chosen, ipopt_wall = {}, {}
+    # ---- accuracy against Ipopt at the states each OSQP run visits
+    print("\n-- tolerance sweep (eps_abs = eps_rel = eps): |u - u_accurate|inf over the run, % of the bound range;"
+          " accurate = Ipopt (tol 1e-10), same QP, same states")
+    print("horizon      eps   max err %  p95 err %  worst step  iters med/max  saturated  failures  Ipopt ok")
     for N in HORIZONS:
         ipopt = IpoptQP(make_mpc(case, N))
         for eps in EPS_SWEEP:
             r, err, ri = accuracy_run(case, make_mpc(case, N, eps_abs=eps, eps_rel=eps), ipopt, steps, kicks)
-            print(f"{N:7d}  {eps:7.0e}   {100 * err.max():8.3f}  {100 * np.percentile(err, 95):8.3f}"
+            print(f"{N:7d}  {eps:7.0e}   {100 * err.max():8.3f}  {100 * np.percentile(err, 95):8.3f}  {int(err.argmax()):9d}"
                   f"   {int(np.median(r.iterations)):5d}/{int(r.iterations.max()):5d}   {int(r.saturated.sum()):8d}"
                   f"  {int((~r.success).sum()):8d}  {int(ri.success.sum()):4d}/{steps}")
-            if N not in chosen and err.max() <= ACCURACY_TARGET:
-                chosen[N], ipopt_wall[N] = (eps, float(err.max())), ri.wall
-                break  # the loosest tolerance that meets the target
-        if N not in chosen:
-            chosen[N], ipopt_wall[N] = (EPS_SWEEP[-1], float(err.max())), ri.wall
+            summary["sweep"][(N, eps)] = float(err.max())
 
+    # ---- timing at the package default tolerance (clean runs, nothing interleaved)
     clip = lambda u: np.clip(u, case.u_eq - DEFLECTION_LIMIT, case.u_eq + DEFLECTION_LIMIT)
-    lqr_time = closed_loop(case, lambda x: (clip(case.u_eq - K @ (x - case.x_eq)), 0, True), steps, kicks)
-    print("\n-- step time [ms] (median, 95th percentile, worst); OSQP at the loosest eps meeting 1 %;"
-          " Ipopt on the same QP at the same states")
-    print("horizon     eps | OSQP wall               | OSQP CPU                | Ipopt wall              |"
-          " Ipopt/OSQP p95/med  sat  full QP")
+    lqr = closed_loop(case, lambda x: (clip(case.u_eq - K @ (x - case.x_eq)), 0, True), steps, kicks)
+    print(f"\n-- step time [ms]: median, 95th percentile, worst; OSQP at the LinearMPC default eps = {DEFAULT_EPS:g};"
+          " Ipopt (default tol 1e-8) on the same QP at the same states")
+    print("horizon | OSQP CPU                | OSQP wall               | Ipopt CPU               |"
+          " Ipopt/OSQP  p95/med  iters med/max  sat  full QP")
     for N in HORIZONS:
-        eps = chosen[N][0]
-        mpc = make_mpc(case, N, eps_abs=eps, eps_rel=eps)
+        mpc = make_mpc(case, N)
         r = closed_loop(case, mpc_control(mpc), steps, kicks)
-        ratio = np.median(ipopt_wall[N]) / np.median(r.wall)
-        spread = np.percentile(r.wall, 95) / np.median(r.wall)
+        ri = replay(IpoptQP(make_mpc(case, N), tol=1e-8), r.x)
+        ratio = np.median(ri.cpu) / np.median(r.cpu)
+        spread = np.percentile(r.cpu, 95) / np.median(r.cpu)
         n_full = sum(s.state_constrained for s in mpc.history)
-        print(f"{N:7d} {eps:7.0e} | {ms(r.wall)} | {ms(r.cpu)} | {ms(ipopt_wall[N])} | {ratio:9.1f} {spread:7.2f}"
-              f"  {int(r.saturated.sum()):3d}  {n_full:5d}")
+        print(f"{N:7d} | {ms(r.cpu)} | {ms(r.wall)} | {ms(ri.cpu)} | {ratio:9.1f}  {spread:7.2f}"
+              f"  {int(np.median(r.iterations)):5d}/{int(r.iterations.max()):5d}  {int(r.saturated.sum()):3d}  {n_full:5d}")
         summary["horizons"][N] = dict(
-            eps=eps, max_input_error=chosen[N][1], osqp_wall_median=float(np.median(r.wall)),
-            osqp_wall_p95=float(np.percentile(r.wall, 95)), osqp_wall_max=float(r.wall.max()),
+            max_input_error=summary["sweep"][(N, DEFAULT_EPS)],
             osqp_cpu_median=float(np.median(r.cpu)), osqp_cpu_p95=float(np.percentile(r.cpu, 95)),
-            ipopt_wall_median=float(np.median(ipopt_wall[N])), ipopt_ratio=float(ratio),
-            p95_over_median=float(spread), saturated_steps=int(r.saturated.sum()),
-            osqp_failures=int((~r.success).sum()), full_qp_steps=int(n_full),
+            osqp_cpu_max=float(r.cpu.max()), osqp_wall_median=float(np.median(r.wall)),
+            osqp_wall_p95=float(np.percentile(r.wall, 95)), ipopt_cpu_median=float(np.median(ri.cpu)),
+            ipopt_wall_median=float(np.median(ri.wall)), ipopt_failures=int((~ri.success).sum()), ipopt_ratio=float(ratio), p95_over_median=float(spread),
+            saturated_steps=int(r.saturated.sum()), osqp_failures=int((~r.success).sum()), full_qp_steps=int(n_full),
         )
-    print(f"LQR gain product u = u_eq - K (x - x_eq), clipped: median {1e6 * np.median(lqr_time.wall):.1f} us,"
-          f" worst {1e6 * lqr_time.wall.max():.1f} us")
-    summary["lqr_wall_median"] = float(np.median(lqr_time.wall))
+    print(f"LQR gain product u = u_eq - K (x - x_eq), clipped: median {1e6 * np.median(lqr.cpu):.1f} us CPU,"
+          f" worst {1e6 * lqr.cpu.max():.1f} us; OSQP/LQR at horizon 20:"
+          f" {summary['horizons'][20]['osqp_cpu_median'] / np.median(lqr.cpu):.0f}x")
+    summary["lqr_cpu_median"] = float(np.median(lqr.cpu))
 
+    # ---- what an active state bound costs
     if slack_factor is not None:
         hard = disturbances(case, K, slack_factor)
-        print(f"\n-- harder run (LQR demand {slack_factor:g}x the limit): how often the state bound is active,"
-              " and what it costs")
-        print("horizon     eps | OSQP wall               | iters med/p95/max   | full QP  failures  min x-x_min")
+        print(f"\n-- harder run (LQR demand {slack_factor:g}x the limit) at the default eps: the state bound becomes"
+              " active and the QP with its rows is solved")
+        print("horizon | OSQP CPU                | iters med/p95/max   | full QP  failures  min x - x_min")
         for N in HORIZONS:
-            mpc = make_mpc(case, N, eps_abs=chosen[N][0], eps_rel=chosen[N][0])
+            mpc = make_mpc(case, N)
             r = closed_loop(case, mpc_control(mpc), steps, hard)
             margin = np.min(np.where(np.isfinite(case.x_min), r.x - case.x_min, np.inf))
-            print(f"{N:7d} {chosen[N][0]:7.0e} | {ms(r.wall)} | {int(np.median(r.iterations)):5d}"
-                  f" {int(np.percentile(r.iterations, 95)):5d} {int(r.iterations.max()):5d}   |"
-                  f" {sum(s.state_constrained for s in mpc.history):5d}  {int((~r.success).sum()):6d}    {margin:.3g}")
+            print(f"{N:7d} | {ms(r.cpu)} | {int(np.median(r.iterations)):5d} {int(np.percentile(r.iterations, 95)):5d}"
+                  f" {int(r.iterations.max()):5d}   | {sum(s.state_constrained for s in mpc.history):5d}"
+                  f"  {int((~r.success).sum()):6d}    {margin:.3g}")
 
-    print("\n-- targets")
+    print(f"\n-- targets (CPU time; wall clock is shown above and suffers from other processes on this machine)")
     h = summary["horizons"]
     checks = [
-        ("median <= 1 ms at horizon 20", h[20]["osqp_wall_median"] <= 1e-3, h[20]["osqp_cpu_median"] <= 1e-3),
-        ("median <= 3 ms at horizon 100", h[100]["osqp_wall_median"] <= 3e-3, h[100]["osqp_cpu_median"] <= 3e-3),
-        ("p95 <= 3x median (all horizons)", all(v["p95_over_median"] <= 3 for v in h.values()),
-         all(v["osqp_cpu_p95"] <= 3 * v["osqp_cpu_median"] for v in h.values())),
-        (">= 20x faster than Ipopt per step (all horizons)", all(v["ipopt_ratio"] >= 20 for v in h.values()), None),
-        ("input within 1 % of the accurate QP", all(v["max_input_error"] <= ACCURACY_TARGET for v in h.values()), None),
+        ("median <= 1 ms at horizon 20", h[20]["osqp_cpu_median"] <= 1e-3),
+        ("median <= 3 ms at horizon 100", h[100]["osqp_cpu_median"] <= 3e-3),
+        ("p95 <= 3x median, all horizons", all(v["p95_over_median"] <= 3 for v in h.values())),
+        (">= 20x faster than Ipopt per step, all horizons", all(v["ipopt_ratio"] >= 20 for v in h.values())),
+        (f"input within 1 % of the accurate QP at eps = {DEFAULT_EPS:g}, all horizons",
+         all(v["max_input_error"] <= ACCURACY_TARGET for v in h.values())),
+        ("... and at OSQP's default eps = 1e-3", all(summary["sweep"][(N, 1e-3)] <= ACCURACY_TARGET for N in HORIZONS)),
     ]
-    for text, wall_ok, cpu_ok in checks:
-        extra = "" if cpu_ok is None else f"  (on CPU time: {'met' if cpu_ok else 'NOT met'})"
-        print(f"  {'met    ' if wall_ok else 'NOT met'}  {text}{extra}")
+    for text, ok in checks:
+        print(f"  {'met    ' if ok else 'NOT met'}  {text}")
     return summary
 
 

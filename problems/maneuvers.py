@@ -22,7 +22,7 @@ from tether_ocp import (StateFeedback, TimeVaryingFeedback, bryson, build_model,
                         paper_1994, paper_1994_calibrated, polynomial_tracking_lq, simulate)
 from tether_ocp.plotting import Curve, Panel, bar_chart, time_histories
 from tether_ocp.studies import Progress, provenance, results_dir, save_figure, write_json, write_text
-from tether_ocp.weights import DEFAULT_CONTROL_LIMITS, StateLimits, max_control_vector, max_state_vector
+from tether_ocp.weights import DEFAULT_CONTROL_LIMITS, TERMINAL_LIMITS, StateLimits, max_control_vector, max_state_vector
 
 NAME = "maneuvers"
 PRESETS = {"faithful": paper_1994, "calibrated": paper_1994_calibrated}
@@ -30,10 +30,7 @@ MANEUVERS = {"maneuver_1": (1.0, 2000.0), "maneuver_2": (2.0, 3000.0)}  # (angle
 
 MAX_TRIM_ANGLE_DEG = 30.0  # a trim beyond this angle of attack or sideslip is outside the linear aerodynamic model
 
-#: Terminal tolerances (Bryson's rule for S_f): 0.01 deg on the tether angles, 5 m stretch, 1 deg attitude,
-#: and rates small enough that the vehicle arrives at rest.
-TERMINAL = StateLimits(tether_angle=np.radians(0.01), stretch=5.0, attitude=np.radians(1.0), tether_rate=1e-6,
-                       stretch_rate=0.01, body_rate=1e-3)
+TERMINAL = TERMINAL_LIMITS
 
 
 @dataclass(frozen=True)

@@ -21,7 +21,7 @@ from tether_ocp import (build_model, controllability, find_equilibrium, lineariz
                         paper_1994_calibrated, simulate, simulate_linear)
 from tether_ocp.calibration import (eigen_report, equilibrium_report, fit_table2, match_modes, paper_equilibrium_altitude,
                                     table2_residuals)
-from tether_ocp.paper_data import PAPER_EQUILIBRIUM_KM, TABLE2_A, TABLE2_EIGENVALUES, TABLE2_TYPOS
+from tether_ocp.paper_data import PAPER_EQUILIBRIUM_KM, TABLE2_A, TABLE2_EIGENVALUES, TABLE2_TYPOS, paper_perturbed_state
 from tether_ocp.params import CALIBRATED_VALUES
 from tether_ocp.plotting import Curve, Panel, eigenvalue_map, time_histories
 from tether_ocp.studies import Progress, provenance, results_dir, save_figure, write_json, write_text
@@ -38,16 +38,6 @@ class Config:
 
 
 QUICK = Config(orbits=0.1, dt_output=10.0, fit=False)
-
-
-def _perturbed(model, x_eq):
-    x0 = x_eq.copy()
-    L = model.sigma[0] + x0[model.idx_eps(1)]
-    x0[model.idx_v(1, 1)] = L * 1e-4
-    x0[model.idx_v(1, 2)] = -L * 1e-4
-    x0[model.idx_rates.start + 1] = 0.01
-    x0[model.idx_rates.start + 2] = 0.01
-    return x0
 
 
 def analyse(params):
@@ -158,7 +148,7 @@ def run(cfg: Config = Config(), progress: Progress | None = None):
     prog.step(f"linear vs nonlinear uncontrolled runs, {cfg.orbits} orbits, both presets")
     histories = {}
     for key, m, eq, lin in (("faithful", m_f, eq_f, lin_f), ("calibrated", m_c, eq_c, lin_c)):
-        x0 = _perturbed(m, eq.x)
+        x0 = paper_perturbed_state(m, eq.x)
         t = np.arange(0.0, cfg.orbits * m.params.orbit.period + 1e-9, cfg.dt_output)
         tr = simulate(m, x0, t[-1], t_eval=t)
         xl = simulate_linear(lin, x0 - eq.x, t)

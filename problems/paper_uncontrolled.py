@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from tether_ocp import build_model, find_equilibrium, linearize, paper_1994, simulate, simulate_linear
+from tether_ocp.paper_data import PAPER_IMPULSE, paper_perturbed_state
 from tether_ocp.plotting import Curve, Panel, time_histories
 from tether_ocp.studies import Progress, provenance, results_dir, save_figure, write_json
 
@@ -36,10 +37,9 @@ QUICK = Config(orbits=0.2, dt_output=10.0)
 
 
 def perturbed_state(model, x_eq, cfg: Config) -> np.ndarray:
-    x0 = x_eq.copy()
-    L = model.sigma[0] + x0[model.idx_eps(1)]
-    x0[model.idx_v(1, 1)] = L * np.cos(x0[model.idx_phi(1)]) * cfg.theta_dot0
-    x0[model.idx_v(1, 2)] = -L * cfg.phi_dot0
+    x0 = paper_perturbed_state(model, x_eq)
+    x0[model.idx_v(1, 1)] *= cfg.theta_dot0 / PAPER_IMPULSE["theta1_dot"]
+    x0[model.idx_v(1, 2)] *= cfg.phi_dot0 / PAPER_IMPULSE["phi1_dot"]
     x0[model.idx_rates.start + 1] = cfg.q0
     x0[model.idx_rates.start + 2] = cfg.r0
     return x0

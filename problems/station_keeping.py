@@ -20,6 +20,7 @@ import numpy as np
 from tether_ocp import ActuatorLimits, StateFeedback, build_model, find_equilibrium, linearize, paper_1994, paper_1994_calibrated, simulate
 from tether_ocp.lqr import bryson, lqr
 from tether_ocp.metrics import libration_decay, time_constants, trajectory_metrics
+from tether_ocp.paper_data import paper_perturbed_state
 from tether_ocp.perturbations import PAPER_STATION_KEEPING
 from tether_ocp.plotting import Axes, Curve, Panel, time_histories, xy_figure
 from tether_ocp.studies import Progress, provenance, results_dir, save_figure, write_json
@@ -43,17 +44,6 @@ class Config:
 
 
 QUICK = Config(orbits=0.1, dt_output=20.0, presets=("faithful",), sweep_weights=(4.0,))
-
-
-def perturbed_initial_state(model, x_eq):
-    """The paper's initial-rate perturbation: theta1_dot = phi1_dot = 1e-4 rad/s, q = r = 0.01 rad/s."""
-    x0 = x_eq.copy()
-    L = model.sigma[0] + x0[model.idx_eps(1)]
-    x0[model.idx_v(1, 1)] = L * 1e-4
-    x0[model.idx_v(1, 2)] = -L * 1e-4
-    x0[model.idx_rates.start + 1] = 0.01
-    x0[model.idx_rates.start + 2] = 0.01
-    return x0
 
 
 def state_limits(tether_weight: float) -> StateLimits:
@@ -98,7 +88,7 @@ def run_case(preset, control, cfg, tether_weight, limits=None, with_traj=False):
     eq = find_equilibrium(model)
     truth = build_model(PAPER_STATION_KEEPING.apply(params), 1, control)
     res, Q, R, xmax, umax = design(model, eq, tether_weight, cfg.control_scale)
-    x0 = perturbed_initial_state(model, eq.x)
+    x0 = paper_perturbed_state(model, eq.x)
     period = params.orbit.period
     T = cfg.orbits * period
     law = StateFeedback(res.K, eq.x, eq.u, limits=limits)
@@ -129,7 +119,7 @@ def uncontrolled(preset, cfg):
     eq = find_equilibrium(model)
     truth = build_model(PAPER_STATION_KEEPING.apply(params), 1, "aero")
     T = cfg.orbits * params.orbit.period
-    traj = simulate(truth, perturbed_initial_state(model, eq.x), T, dt_output=cfg.dt_output)
+    traj = simulate(truth, paper_perturbed_state(model, eq.x), T, dt_output=cfg.dt_output)
     forced = simulate(truth, eq.x, T, dt_output=cfg.dt_output)
     met = trajectory_metrics(traj, eq.x, eq.u, params.orbit.period)
     return {"preset": preset, "control": "none", "metrics": met, "verdict": verdict(traj, forced, params.orbit.period)}, traj, eq

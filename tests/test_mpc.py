@@ -428,3 +428,37 @@ def test_bad_step_arguments_raise(call, error, match):
 def test_discretization_checks(fn):
     with pytest.raises(ParameterError, match=r"`dt` must be a positive|`R` must be positive"):
         fn()
+
+
+# ---------------------------------------------------------------- on the package's tether model
+def test_paper_model_closed_loop_with_slack_bound():
+    """One-segment tether, aerodynamic control: a saturating libration disturbance is handled with
+    ε ≥ 0 on the stretch and |δ| <= 0.35 rad, every step solves, and the LQR value x'Px decreases.
+
+    (With |δ| <= 0.35 the slightly unstable libration is recoverable only up to ~60-80 m/s of
+    in-plane swing rate in the linear model, for clipped LQR and MPC alike; 40 m/s is inside.)"""
+    from tether_ocp import build_model, find_equilibrium, linearize, paper_1994
+    from tether_ocp.weights import max_state_vector
+
+    model = build_model(paper_1994(), n_segments=1, control="aero")
+    eq = find_equilibrium(model)
+    lin = linearize(model, eq)
+    Q = np.diag(1.0 / max_state_vector(model, eq.x) ** 2)
+    R = np.eye(3) / 0.35**2
+    x_min = np.full(model.nx, -np.inf)
+    x_min[model.idx_eps(1)] = 0.0
+    mpc = LinearMPC(lin.A, lin.B, Q, R, dt=10.0, horizon=20, x_eq=eq.x, u_eq=eq.u,
+                    u_min=eq.u - 0.35, u_max=eq.u + 0.35, x_min=x_min)
+    dx = np.zeros(model.nx)
+    dx[model.idx_v(1, 1)] = 40.0  # m/s in-plane swing rate (~4e-4 rad/s of libration)
+    x = eq.x + dx
+    P = mpc.terminal_cost
+    value0 = dx @ P @ dx
+    for k in range(150):
+        u = mpc(10.0 * k, x)
+        x = eq.x + mpc.Ad @ (x - eq.x) + mpc.Bd @ (u - eq.u)
+    steps = mpc.history
+    assert all(s.success for s in steps)
+    assert sum(np.max(np.abs(s.u - eq.u)) > 0.35 - 1e-9 for s in steps) >= 3
+    assert all(np.all(s.predicted_x[1:, model.idx_eps(1)] >= -1e-3) for s in steps)
+    assert (x - eq.x) @ P @ (x - eq.x) < value0

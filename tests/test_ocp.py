@@ -5,11 +5,11 @@ import pytest
 
 from tether_ocp import ParameterError, SolverError, bryson, finite_horizon_lq, linearize
 from tether_ocp.ocp import ControlBounds, OCPSpec, TerminalTarget, TetherSlack, solve_ocp
-from tether_ocp.weights import StateLimits, max_control_vector, max_state_vector
+from tether_ocp.weights import TERMINAL_LIMITS, max_control_vector, max_state_vector
 
 from conftest import model_and_equilibrium
 
-TERMINAL = StateLimits(tether_angle=np.radians(0.01), stretch=5.0, attitude=np.radians(1.0), tether_rate=1e-6, stretch_rate=0.01, body_rate=1e-3)
+TERMINAL = TERMINAL_LIMITS
 
 
 def _problem(control="aero", angle=1.0, t_f=2000.0):

@@ -19,7 +19,10 @@ The QP is the sparse OSQP form with the deviations ``δx_0..δx_N, δu_0..δu_{N
                 x_min ≤ x_eq + δx_k ≤ x_max   (k = 1..N; the measured δx_0 is not constrained),
 
 built and factorized once in the constructor. A step changes only the vectors ``l, u`` (the
-initial state) and ``q`` (the references), and OSQP warm-starts from the previous solution.
+initial state) and ``q`` (the references), and OSQP warm-starts from the previous solution
+advanced one stage. State bounds are handled lazily: the QP without their rows is solved first,
+and the QP with them (also set up once) only when that plan violates them (see
+:class:`LinearMPC`).
 
 References: C. F. Van Loan, "Computing integrals involving the matrix exponential", IEEE TAC 23(3),
 1978; B. Stellato et al., "OSQP: an operator splitting solver for quadratic programs", Math. Prog.
@@ -56,7 +59,10 @@ Reference = Callable[[float], tuple[ArrayLike | None, ArrayLike | None]]
 def _check_ab(A: ArrayLike, B: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     A = check_square("A", as_matrix("A", A))
     n = A.shape[0]
-    B = np.asarray(B, dtype=float)
+    try:
+        B = np.asarray(B, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ParameterError(f"`B` must be a real 2-D array; got {type(B).__name__}.") from exc
     if B.ndim == 1 and n == B.shape[0]:
         B = B.reshape(n, 1)
     B = as_matrix("B", B, (n, None))
@@ -343,7 +349,12 @@ class LinearMPC:
         advanced one stage (drop stage 0, repeat the last move; the receding-horizon guess, default),
         or the last solution as is (best when the same problem is solved again).
     eps_abs, eps_rel : float
-        OSQP absolute and relative termination tolerances (unscaled residuals).
+        OSQP absolute and relative termination tolerances (unscaled residuals). The default 3e-5
+        is tighter than OSQP's 1e-3: on the one-segment tether model with saturating inputs,
+        1e-3 leaves the applied input up to ~5 % of its bound range away from the exact QP
+        solution (worst at a cold start), 3e-5 keeps it within 1 % for horizons 20 to 100 at a
+        median of ~15 warm-started iterations (``bench/mpc.py``). ``eps_abs`` also bounds the
+        state-bound violation accepted from the QP without state rows.
     polish : bool
         Let OSQP polish the ADMM solution (an extra active-set KKT solve; accurate, slower).
     max_iter : int
@@ -363,15 +374,19 @@ class LinearMPC:
     Notes
     -----
     The QP (see the module docstring) is assembled and factorized once; a step updates only the
-    vectors ``q, l, u`` and OSQP warm-starts from the previous primal-dual solution. OSQP itself may
-    still refactorize inside a solve when its adaptive step size ``rho`` changes.
+    vectors ``q, l, u`` and OSQP warm-starts from the previous primal-dual solution (shifted, see
+    `warm_start`). OSQP itself may still refactorize inside a solve when its adaptive step size
+    ``rho`` changes; it checks termination every 5 iterations (its default, 25, would be the floor
+    of every warm-started solve).
 
     State bounds are handled lazily. Two OSQP problems are set up: the QP without the state-bound
     rows and the QP with them. Each step solves the first; if its plan satisfies the state bounds
     (to ``eps_abs``) it is also the solution of the full QP (a convex problem whose relaxation's
     optimum is feasible), otherwise the full QP is solved, warm-started from the relaxed solution.
-    The reason is speed: on the tether model, inactive rows ``ε_k ≥ 0`` (the stretch far from
-    zero) slow ADMM down by one to two orders of magnitude (they act like a proximal term on ε).
+    The reason is speed: on the one-segment tether model, the inactive rows ``ε_k ≥ 0`` (the
+    stretch is ~1.7 km from zero) made ADMM hit its 4000-iteration limit on a fifth of the steps of
+    a saturating run that needs 10-15 iterations per step without them. When a state bound is
+    active, the full QP is needed and is much slower (hundreds of iterations; see the bench).
 
     A step that OSQP does not report as ``"solved"`` does not raise: :meth:`step` returns
     ``success=False`` with OSQP's status, NaN plans, and the fallback input ``u``: the move of the
@@ -381,7 +396,7 @@ class LinearMPC:
     Examples
     --------
     >>> mpc = LinearMPC(A, B, Q, R, dt=10.0, horizon=20, x_eq=x_eq, u_eq=u_eq,
-    ...                 u_min=-0.35, u_max=0.35)            # doctest: +SKIP
+    ...                 u_min=u_eq - 0.35, u_max=u_eq + 0.35, x_min=x_min)  # doctest: +SKIP
     >>> step = mpc.step(x)                                   # doctest: +SKIP
     >>> u = mpc(t, x)   # as a controller in the simulation  # doctest: +SKIP
     """
@@ -405,8 +420,8 @@ class LinearMPC:
         terminal: Literal["riccati"] | ArrayLike = "riccati",
         reference: Reference | None = None,
         warm_start: Literal["shift", "previous"] = "shift",
-        eps_abs: float = 1e-4,
-        eps_rel: float = 1e-4,
+        eps_abs: float = 3e-5,
+        eps_rel: float = 3e-5,
         polish: bool = False,
         max_iter: int = 4000,
     ) -> None:
@@ -495,8 +510,10 @@ class LinearMPC:
             hi.append(np.tile(x_hi[xi] - x_eq[xi], horizon))
             blocks.append((self._relaxed.n_rows, horizon, xi.size))
             self._full = _QP(H, sp.vstack(rows, format="csc"), np.concatenate(lo), np.concatenate(hi), list(blocks), settings)
-        self._xi = xi
-        self._state_tol = eps_abs
+        # flat indices into z of the bounded states at k = 1..N, and their deviation bounds ± eps_abs
+        self._bounded = (np.arange(1, horizon + 1)[:, None] * n + xi[None, :]).ravel()
+        self._bounded_lo = np.tile(x_lo[xi] - x_eq[xi], horizon) - eps_abs
+        self._bounded_hi = np.tile(x_hi[xi] - x_eq[xi], horizon) + eps_abs
         self._q_zero = np.zeros(nx + nu)
         self.reset()
 
@@ -523,10 +540,11 @@ class LinearMPC:
         return np.array(self._times, dtype=float)
 
     # ------------------------------------------------------------ references → q
-    def _q_vector(self, x_ref, u_ref) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
+    def _q_vector(self, x_ref, u_ref) -> tuple[np.ndarray, float]:
+        """Linear cost term q of the references and the constant c with J = 2 (½zᵀHz + qᵀz + c)."""
         n, m, N = self.n_states, self.n_inputs, self.horizon
         if x_ref is None and u_ref is None:
-            return self._q_zero, None, None
+            return self._q_zero, 0.0
         r = np.zeros((N + 1, n))
         s = np.zeros((N, m))
         if x_ref is not None:
@@ -541,7 +559,9 @@ class LinearMPC:
             s[:] = check_finite("u_ref", a) - self.u_eq
         Qr = r[:N] @ self.Q + s @ self.N.T  # rows (Q r_k + N s_k)ᵀ
         Rs = s @ self.R + r[:N] @ self.N  # rows (R s_k + Nᵀ r_k)ᵀ
-        return -np.concatenate([Qr.ravel(), r[N] @ self.terminal_cost, Rs.ravel()]), r, s
+        Pr = r[N] @ self.terminal_cost
+        c = 0.5 * (np.sum(Qr * r[:N]) + np.sum(Rs * s) + Pr @ r[N])  # ½ (rᵀQr + 2 rᵀNs + sᵀRs) summed
+        return -np.concatenate([Qr.ravel(), Pr, Rs.ravel()]), float(c)
 
     # ------------------------------------------------------------ one sample
     def step(self, x: ArrayLike, x_ref: ArrayLike | None = None, u_ref: ArrayLike | None = None) -> MPCStep:
@@ -572,7 +592,7 @@ class LinearMPC:
         t0 = time.perf_counter()
         n, m, N = self.n_states, self.n_inputs, self.horizon
         dx0 = _check_vector("x", x, n) - self.x_eq
-        q, r, s = self._q_vector(x_ref, u_ref)
+        q, c = self._q_vector(x_ref, u_ref)
 
         # ---- the QP without state-bound rows first; its solution is optimal if it respects them
         shift = self.warm_start == "shift"
@@ -598,7 +618,7 @@ class LinearMPC:
             pred_x = dX + self.x_eq
             pred_u = np.clip(dU + self.u_eq, self.u_min, self.u_max)  # removes only ADMM-tolerance overshoot
             u = pred_u[0].copy()
-            cost = self._cost(dX, dU, r, s)
+            cost = 2.0 * (float(res.info.obj_val) + c)
             self._plan_u, self._plan_age = pred_u, 0
         else:
             pred_x = np.full((N + 1, n), np.nan)
@@ -621,9 +641,8 @@ class LinearMPC:
 
     def _within_state_bounds(self, z: np.ndarray) -> bool:
         """Do the predicted x_1..x_N of `z` satisfy the state bounds (to `eps_abs`)?"""
-        X = z[self.n_states : self._nx].reshape(self.horizon, self.n_states)[:, self._xi] + self.x_eq[self._xi]
-        tol = self._state_tol
-        return bool(np.all(X >= self.x_min[self._xi] - tol) and np.all(X <= self.x_max[self._xi] + tol))
+        X = z[self._bounded]
+        return bool((X >= self._bounded_lo).all() and (X <= self._bounded_hi).all())
 
     def _shift_primal(self, z: np.ndarray) -> np.ndarray:
         """Advance a primal solution one stage: drop stage 0, repeat the last move, propagate x_N."""
@@ -632,13 +651,6 @@ class LinearMPC:
         Xs = np.vstack([X[1:], self.Ad @ X[-1] + self.Bd @ U[-1]])
         Us = np.vstack([U[1:], U[-1:]])
         return np.concatenate([Xs.ravel(), Us.ravel()])
-
-    def _cost(self, dX: np.ndarray, dU: np.ndarray, r: np.ndarray | None, s: np.ndarray | None) -> float:
-        ex = dX if r is None else dX - r
-        eu = dU if s is None else dU - s
-        e = ex[:-1]
-        J = np.sum((e @ self.Q) * e) + 2.0 * np.sum((e @ self.N) * eu) + np.sum((eu @ self.R) * eu)
-        return float(J + ex[-1] @ self.terminal_cost @ ex[-1])
 
     # ------------------------------------------------------------ as a simulation controller
     def __call__(self, t: float, x: np.ndarray) -> np.ndarray:

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["TABLE2_A", "TABLE2_EIGENVALUES", "PAPER_EQUILIBRIUM_KM", "TABLE2_PRINTED_DECIMALS", "TABLE2_TYPOS"]
+__all__ = ["TABLE2_A", "TABLE2_EIGENVALUES", "PAPER_EQUILIBRIUM_KM", "TABLE2_PRINTED_DECIMALS", "TABLE2_TYPOS", "PAPER_IMPULSE", "paper_perturbed_state"]
 
 TABLE2_PRINTED_DECIMALS = 3
 
@@ -48,3 +48,21 @@ TABLE2_EIGENVALUES = np.array([
 ])
 
 PAPER_EQUILIBRIUM_KM = {"x_km": -24.55, "y_km": 0.0, "z_km": -98.73}
+
+
+#: The paper's initial impulses for Figs. 3-11: theta1_dot = phi1_dot = 1e-4 rad/s, q = r = 0.01 rad/s.
+PAPER_IMPULSE = {"theta1_dot": 1e-4, "phi1_dot": 1e-4, "q": 0.01, "r": 0.01}
+
+
+def paper_perturbed_state(model, x_eq, scale: float = 1.0) -> np.ndarray:
+    """`x_eq` with the paper's initial impulses (times `scale`) on segment 1 and the body rates.
+
+    theta_dot = v1 / (L cos phi) and phi_dot = -v2 / L give the segment velocities for the angular rates.
+    """
+    x0 = np.array(x_eq, dtype=float).copy()
+    L = model.sigma[0] + x0[model.idx_eps(1)]
+    x0[model.idx_v(1, 1)] = scale * L * np.cos(x0[model.idx_phi(1)]) * PAPER_IMPULSE["theta1_dot"]
+    x0[model.idx_v(1, 2)] = -scale * L * PAPER_IMPULSE["phi1_dot"]
+    x0[model.idx_rates.start + 1] = scale * PAPER_IMPULSE["q"]
+    x0[model.idx_rates.start + 2] = scale * PAPER_IMPULSE["r"]
+    return x0

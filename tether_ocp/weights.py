@@ -14,7 +14,7 @@ import numpy as np
 from .errors import ParameterError
 from .model import TetherModel
 
-__all__ = ["StateLimits", "max_state_vector", "DEFAULT_CONTROL_LIMITS", "max_control_vector"]
+__all__ = ["StateLimits", "max_state_vector", "DEFAULT_CONTROL_LIMITS", "max_control_vector", "TERMINAL_LIMITS"]
 
 
 @dataclass(frozen=True)
@@ -62,3 +62,9 @@ def max_control_vector(model: TetherModel, scale: float = 1.0) -> np.ndarray:
     if not (np.isfinite(scale) and scale > 0):
         raise ParameterError(f"`scale` must be positive; got {scale!r}.")
     return DEFAULT_CONTROL_LIMITS[model.control] * scale
+
+
+#: Terminal tolerances of the maneuver studies (Bryson's rule for S_f): 0.01 deg on the tether angles, 5 m stretch,
+#: 1 deg attitude, and rates small enough that the vehicle arrives at rest.
+TERMINAL_LIMITS = StateLimits(tether_angle=np.radians(0.01), stretch=5.0, attitude=np.radians(1.0), tether_rate=1e-6,
+                              stretch_rate=0.01, body_rate=1e-3)

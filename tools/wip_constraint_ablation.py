@@ -26,10 +26,10 @@ from tether_ocp.mpc import LinearMPC, discretize_cost
 from tether_ocp.ocp import ControlBounds, OCPSpec, TetherSlack, solve_ocp
 from tether_ocp.plotting import Curve, Panel, bar_chart, time_histories
 from tether_ocp.studies import Progress, provenance, results_dir, save_figure, write_json, write_text
-from tether_ocp.weights import StateLimits, max_control_vector, max_state_vector
+from tether_ocp.weights import TERMINAL_LIMITS, StateLimits, max_control_vector, max_state_vector
 
 NAME = "constraint_ablation"
-TERMINAL = StateLimits(tether_angle=np.radians(0.01), stretch=5.0, attitude=np.radians(1.0), tether_rate=1e-6, stretch_rate=0.01, body_rate=1e-3)
+TERMINAL = TERMINAL_LIMITS
 #: maneuver -> (state changes, duration s, controls it applies to)
 MANEUVERS = {
     "maneuver_1": ({"theta_1": np.radians(1.0), "phi_1": np.radians(1.0)}, 2000.0, ("aero", "thrust")),
