@@ -86,9 +86,13 @@ class StateFeedback:
         object.__setattr__(self, "x_eq", x_eq)
         object.__setattr__(self, "u_eq", u_eq)
 
-    def commanded(self, x):
-        """The unsaturated command (numpy or CasADi)."""
+    def commanded(self, x, t: float = 0.0):
+        """The unsaturated command (numpy or CasADi); `t` is ignored (time-invariant law)."""
         return self.u_eq - self.K @ (x - self.x_eq)
+
+    def symbolic(self, x, t):
+        """The unsaturated command as a CasADi expression of the state (and time)."""
+        return self.commanded(x)
 
     def __call__(self, t: float, x: np.ndarray) -> np.ndarray:
         u = self.commanded(np.asarray(x, dtype=float))
@@ -133,7 +137,8 @@ class TimeVaryingFeedback:
         for name, val in (("t_grid", t), ("K_grid", K), ("k_grid", k), ("x_eq", x_eq), ("u_eq", u_eq)):
             object.__setattr__(self, name, val)
 
-    def _laws(self, x, t):
+    def symbolic(self, x, t):
+        """The unsaturated command as a CasADi expression of the state and time."""
         import casadi as ca
 
         nu, nx = self.K_grid.shape[1:]
@@ -287,38 +292,23 @@ def simulate(
         xs = np.vstack([x0, (np.array(res["xf"]).T * scale)])
         U = np.tile(u_const, (grid.size, 1))
         return _finish(model, grid, xs, U, U, start, "constant control")
-    if isinstance(controller, StateFeedback):
-        if controller.K.shape != (model.nu, model.nx):
-            raise ParameterError(f"`controller.K` must have shape ({model.nu}, {model.nx}); got {controller.K.shape}.")
-        u_cmd = controller.commanded(model.x_sym)
-        u_app = u_cmd
+    if isinstance(controller, (StateFeedback, TimeVaryingFeedback)):
+        K_shape = controller.K.shape if isinstance(controller, StateFeedback) else controller.K_grid.shape[1:]
+        if K_shape != (model.nu, model.nx):
+            raise ParameterError(f"`controller`'s gain must be ({model.nu}, {model.nx}) = (nu, nx); got {K_shape}.")
+        u_app = controller.symbolic(model.x_sym, model.t_sym)
         if controller.limits is not None:
-            u_app = ca.fmin(ca.fmax(u_cmd, ca.DM(controller.limits.u_min)), ca.DM(controller.limits.u_max))
+            u_app = ca.fmin(ca.fmax(u_app, ca.DM(controller.limits.u_min)), ca.DM(controller.limits.u_max))
         rhs = ca.substitute(model.xdot_expr, model.u_sym, u_app)
+        tv = isinstance(controller, TimeVaryingFeedback)
         F, scale = _integrator(model, rhs, ca.SX.sym("p0", 0), grid, rtol, max_step)
         res = _call(F, x0 / scale, ca.DM.zeros(0))
         if res is None:
-            return _partial(model, rhs, ca.SX.sym("p0", 0), np.zeros(0), grid, x0, rtol, max_step, start, controller)
-        xs = np.vstack([x0, (np.array(res["xf"]).T * scale)])
-        Uc = np.array([controller.commanded(xk) for xk in xs])
-        Ua = np.array([controller(0.0, xk) for xk in xs])
-        return _finish(model, grid, xs, Ua, Uc, start, "continuous state feedback")
-    if isinstance(controller, TimeVaryingFeedback):
-        if controller.K_grid.shape[1:] != (model.nu, model.nx):
-            raise ParameterError(f"`controller.K_grid` must be (n_t, {model.nu}, {model.nx}); got {controller.K_grid.shape}.")
-        u_cmd = controller._laws(model.x_sym, model.t_sym)
-        u_app = u_cmd
-        if controller.limits is not None:
-            u_app = ca.fmin(ca.fmax(u_cmd, ca.DM(controller.limits.u_min)), ca.DM(controller.limits.u_max))
-        rhs = ca.substitute(model.xdot_expr, model.u_sym, u_app)
-        F, scale = _integrator(model, rhs, ca.SX.sym("p0", 0), grid, rtol, max_step)
-        res = _call(F, x0 / scale, ca.DM.zeros(0))
-        if res is None:
-            return _partial(model, rhs, ca.SX.sym("p0", 0), np.zeros(0), grid, x0, rtol, max_step, start, controller, time_varying=True)
+            return _partial(model, rhs, ca.SX.sym("p0", 0), np.zeros(0), grid, x0, rtol, max_step, start, controller, time_varying=tv)
         xs = np.vstack([x0, (np.array(res["xf"]).T * scale)])
         Uc = np.array([controller.commanded(xk, tk) for xk, tk in zip(xs, grid)])
         Ua = np.array([controller(tk, xk) for xk, tk in zip(xs, grid)])
-        return _finish(model, grid, xs, Ua, Uc, start, "time-varying state feedback")
+        return _finish(model, grid, xs, Ua, Uc, start, "time-varying state feedback" if tv else "continuous state feedback")
     sample = getattr(controller, "sample_time", None)
     if not callable(controller) or sample is None or not (np.isfinite(sample) and sample > 0):
         raise ParameterError(
@@ -374,12 +364,9 @@ def _partial(model, rhs, p_sym, p_val, grid, x0, rtol, max_step, start, feedback
         xs.append(x)
     xs = np.array(xs)
     n = xs.shape[0]
-    if isinstance(feedback, TimeVaryingFeedback):
+    if feedback is not None:
         Uc = np.array([feedback.commanded(xk, tk) for xk, tk in zip(xs, grid)])
         Ua = np.array([feedback(tk, xk) for xk, tk in zip(xs, grid)])
-    elif feedback is not None:
-        Uc = np.array([feedback.commanded(xk) for xk in xs])
-        Ua = np.array([feedback(0.0, xk) for xk in xs])
     else:
         Uc = Ua = np.tile(p_val, (n, 1))
     traj = _finish(model, grid[:n], xs, Ua, Uc, start, "partial")
