@@ -319,8 +319,8 @@ def run(case: Case, steps: int, slack_factor: float | None = 2.0) -> dict:
     # ---- what an active state bound costs
     if slack_factor is not None:
         hard = disturbances(case, K, slack_factor)
-        print(f"\n-- harder run (LQR demand {slack_factor:g}x the limit) at the default eps: the state bound becomes"
-              " active and the QP with its rows is solved")
+        print(f"\n-- harder run (LQR demand {slack_factor:g}x the limit) at the default eps: is the state bound"
+              " reached (full QP = steps that needed the QP with its rows), and what does that cost")
         print("horizon | OSQP CPU                | iters med/p95/max   | full QP  failures  min x - x_min")
         for N in HORIZONS:
             mpc = make_mpc(case, N)

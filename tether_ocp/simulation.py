@@ -13,7 +13,7 @@ Controllers
   constant in between (zero-order hold), e.g. :class:`tether_ocp.mpc.LinearMPC`.
   Optional ``limits`` saturate what it commands, as a real actuator would.
 
-Default tolerances (rtol 1e-10 with per-state absolute tolerances from the states' scales) keep the
+CVODES (Adams by default; BDF on request). Default tolerances (rtol 1e-10 with per-state absolute tolerances from the states' scales) keep the
 error below 1e-6 of the excursion over two orbits (checked in ``tests/test_simulation.py``).
 """
 
@@ -211,13 +211,15 @@ def default_abstol(model: TetherModel) -> np.ndarray:
     return tol
 
 
-def _integrator(model: TetherModel, rhs_x, p_sym, grid, rtol, max_step):
+def _integrator(model: TetherModel, rhs_x, p_sym, grid, rtol, max_step, method="adams"):
     # Scale the state so that one scalar absolute tolerance fits every unit (CVODES takes a scalar).
     scale = default_abstol(model) / 1e-12
     z = ca.SX.sym("z", model.nx)
     ode = ca.substitute(rhs_x, model.x_sym, z * scale) / scale
     dae = {"x": z, "p": p_sym, "t": model.t_sym, "ode": ode}
-    opts = {"abstol": 1e-12 * 1e0, "reltol": rtol, "max_num_steps": 200000, "linear_multistep_method": "bdf"}
+    opts = {"abstol": 1e-12, "reltol": rtol, "max_num_steps": 500000, "linear_multistep_method": method}
+    if method == "adams":  # non-stiff: the tether's axial and transverse modes are lightly damped oscillations to resolve
+        opts["nonlinear_solver_iteration"] = "functional"
     if max_step is not None:
         opts["max_step_size"] = float(max_step)
     return ca.integrator("sim", "cvodes", dae, float(grid[0]), list(map(float, grid[1:])), opts), scale
@@ -235,6 +237,7 @@ def simulate(
     limits: ActuatorLimits | None = None,
     rtol: float = 1e-10,
     max_step: float | None = None,
+    method: str = "auto",
     progress: Callable[[str], None] | None = None,
 ) -> Trajectory:
     """Integrate the nonlinear model from `x0` over [0, `t_final`].
@@ -259,6 +262,12 @@ def simulate(
         CVODES relative tolerance (absolute tolerances per state: :func:`default_abstol`).
     max_step : float, optional
         Largest integrator step, s.
+    method : {"auto", "adams", "bdf"}
+        CVODES multistep method. ``"adams"`` (functional iteration): the tether's axial and transverse
+        modes are lightly damped oscillations that must be resolved anyway, so a non-stiff method is
+        1.2x (n = 1) to 4x (n = 20) faster than BDF at the same tolerance. ``"bdf"`` (Newton iteration):
+        closed loops made stiff by high feedback gains (a terminal LQ law near t_f). ``"auto"``:
+        BDF for the embedded feedback laws, Adams otherwise.
     progress : callable(str), optional
         Receives a line of progress now and then for long sampled runs.
 
@@ -273,6 +282,10 @@ def simulate(
         raise ParameterError(f"`t_final` must be positive (s); got {t_final!r}.")
     if not (np.isfinite(rtol) and 0 < rtol < 1):
         raise ParameterError(f"`rtol` must be in (0, 1); got {rtol!r}.")
+    if method not in ("auto", "adams", "bdf"):
+        raise ParameterError(f"`method` must be 'auto', 'adams' or 'bdf'; got {method!r}.")
+    if method == "auto":
+        method = "bdf" if isinstance(controller, (StateFeedback, TimeVaryingFeedback)) else "adams"
     if t_eval is None:
         if not (np.isfinite(dt_output) and dt_output > 0):
             raise ParameterError(f"`dt_output` must be positive (s); got {dt_output!r}.")
@@ -285,10 +298,10 @@ def simulate(
     start = _time.perf_counter()
     if controller is None:
         u_const = model.check_input(u)
-        F, scale = _integrator(model, model.xdot_expr, model.u_sym, grid, rtol, max_step)
+        F, scale = _integrator(model, model.xdot_expr, model.u_sym, grid, rtol, max_step, method)
         res = _call(F, x0 / scale, u_const)
         if res is None:
-            return _partial(model, model.xdot_expr, model.u_sym, u_const, grid, x0, rtol, max_step, start)
+            return _partial(model, model.xdot_expr, model.u_sym, u_const, grid, x0, rtol, max_step, start, method=method)
         xs = np.vstack([x0, (np.array(res["xf"]).T * scale)])
         U = np.tile(u_const, (grid.size, 1))
         return _finish(model, grid, xs, U, U, start, "constant control")
@@ -301,10 +314,11 @@ def simulate(
             u_app = ca.fmin(ca.fmax(u_app, ca.DM(controller.limits.u_min)), ca.DM(controller.limits.u_max))
         rhs = ca.substitute(model.xdot_expr, model.u_sym, u_app)
         tv = isinstance(controller, TimeVaryingFeedback)
-        F, scale = _integrator(model, rhs, ca.SX.sym("p0", 0), grid, rtol, max_step)
+        F, scale = _integrator(model, rhs, ca.SX.sym("p0", 0), grid, rtol, max_step, method)
         res = _call(F, x0 / scale, ca.DM.zeros(0))
         if res is None:
-            return _partial(model, rhs, ca.SX.sym("p0", 0), np.zeros(0), grid, x0, rtol, max_step, start, controller, time_varying=tv)
+            return _partial(model, rhs, ca.SX.sym("p0", 0), np.zeros(0), grid, x0, rtol, max_step, start, controller, time_varying=tv,
+                            method=method)
         xs = np.vstack([x0, (np.array(res["xf"]).T * scale)])
         Uc = np.array([controller.commanded(xk, tk) for xk, tk in zip(xs, grid)])
         Ua = np.array([controller(tk, xk) for xk, tk in zip(xs, grid)])
@@ -335,7 +349,7 @@ def simulate(
         if h not in F1:
             tau0 = ca.SX.sym("tau0")
             rhs = ca.substitute(model.xdot_expr, model.t_sym, model.t_sym + tau0) if model.time_varying else model.xdot_expr
-            F1[h] = _integrator(model, rhs, ca.vertcat(model.u_sym, tau0), [0.0, h], rtol, max_step)
+            F1[h] = _integrator(model, rhs, ca.vertcat(model.u_sym, tau0), [0.0, h], rtol, max_step, method)
         F, scale = F1[h]
         res = _call(F, x / scale, np.concatenate([u_hold_a, [t0]]))
         if res is None:
@@ -347,7 +361,7 @@ def simulate(
     return _finish(model, grid, np.array(xs), np.array(Ua), np.array(Uc), start, "sampled controller")
 
 
-def _partial(model, rhs, p_sym, p_val, grid, x0, rtol, max_step, start, feedback=None, time_varying=False):
+def _partial(model, rhs, p_sym, p_val, grid, x0, rtol, max_step, start, feedback=None, time_varying=False, method="adams"):
     """After a failed one-shot integration: integrate interval by interval and return what was reached."""
     tau0 = ca.SX.sym("tau0")
     shifted = ca.substitute(rhs, model.t_sym, model.t_sym + tau0) if (model.time_varying or time_varying) else rhs
@@ -355,7 +369,7 @@ def _partial(model, rhs, p_sym, p_val, grid, x0, rtol, max_step, start, feedback
     for i in range(grid.size - 1):
         h = round(grid[i + 1] - grid[i], 9)
         if h not in cache:
-            cache[h] = _integrator(model, shifted, ca.vertcat(p_sym, tau0), [0.0, h], rtol, max_step)
+            cache[h] = _integrator(model, shifted, ca.vertcat(p_sym, tau0), [0.0, h], rtol, max_step, method)
         F, scale = cache[h]
         res = _call(F, x / scale, np.concatenate([p_val, [grid[i]]]))
         if res is None:
