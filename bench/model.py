@@ -34,6 +34,8 @@ def main() -> None:
         x0 = paper_perturbed_state(m, eq.x)
         u0 = np.zeros(m.nu)
         t_f = median_time(lambda: m.f(x0, u0))
+        fm, X, U = m.f.map(200), np.tile(x0, (200, 1)).T, np.zeros((m.nu, 200))
+        t_fc = median_time(lambda: fm(X, U)) / 200  # the compiled evaluation alone, without the Python call
         jac = m.jacobians()
         t_j = median_time(lambda: jac(x0, u0, 0.0))
         T = ORBITS * m.params.orbit.period
@@ -55,20 +57,20 @@ def main() -> None:
             rk = (rtol, dt, e, sol.nfev)
             if e <= e_ours or dt > RK45_CAP:
                 break
-        rows.append((n, m.nx, t_f, t_j, t_sim, e_ours, *rk))
+        rows.append((n, m.nx, t_f, t_j, t_sim, e_ours, *rk, t_fc))
         print(f"n={n:3d} nx={m.nx:4d}  f {fmt_time(t_f)}  jac {fmt_time(t_j)}  sim {fmt_time(t_sim)} (err {e_ours:.1e})  "
               f"RK45 {fmt_time(rk[1])} (rtol {rk[0]:.0e}, err {rk[2]:.1e}, nfev {rk[3]})  ratio {rk[1] / t_sim:6.1f}x", flush=True)
     print()
-    print("| n | nx | f eval | Jacobian eval | f per state | 2-orbit sim (CVODES) | error | RK45 same RHS | RK45 error | RK45 / ours |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
-    for n, nx, t_f, t_j, t_sim, e, rtol, t_rk, e_rk, nfev in rows:
-        print(f"| {n} | {nx} | {fmt_time(t_f).strip()} | {fmt_time(t_j).strip()} | {t_f / nx * 1e9:.0f} ns | {fmt_time(t_sim).strip()} | "
+    print("| n | nx | f eval (Python call) | compiled f eval | per state | Jacobian eval | 2-orbit sim (CVODES) | error | RK45 same RHS | RK45 error | RK45 / ours |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    for n, nx, t_f, t_j, t_sim, e, rtol, t_rk, e_rk, nfev, t_fc in rows:
+        print(f"| {n} | {nx} | {fmt_time(t_f).strip()} | {fmt_time(t_fc).strip()} | {t_fc / nx * 1e9:.0f} ns | {fmt_time(t_j).strip()} | {fmt_time(t_sim).strip()} | "
               f"{e:.1e} | {fmt_time(t_rk).strip()} (rtol {rtol:.0e}) | {e_rk:.1e} | {t_rk / t_sim:.1f}x |")
     r1 = rows[0]
     print(f"\ntarget: two-orbit n = 1 simulation >= 20x faster than RK45 at equal accuracy: {r1[7] / r1[4]:.1f}x "
           f"-> {'PASS' if r1[7] / r1[4] >= 20 else 'FAIL'}")
-    per_state = [r[2] / r[1] for r in rows]
-    print(f"f cost per state, n={rows[0][0]} -> n={rows[-1][0]}: {per_state[0] * 1e9:.0f} -> {per_state[-1] * 1e9:.0f} ns "
+    per_state = [r[-1] / r[1] for r in rows]
+    print(f"compiled f cost per state, n={rows[0][0]} -> n={rows[-1][0]}: {per_state[0] * 1e9:.0f} -> {per_state[-1] * 1e9:.0f} ns "
           f"({'linear or better' if per_state[-1] <= 1.5 * per_state[0] else 'superlinear'})")
 
 
