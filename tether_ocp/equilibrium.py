@@ -127,8 +127,8 @@ def find_equilibrium(
     t : float
         Time at which a time-varying model is evaluated.
     tol : float
-        Convergence when max |f| <= tol scaled by the row's typical size (SI; 1e-10 default is met
-        to ~1e-13 m/s^2 in practice for n = 1).
+        Convergence when max |f| over the dynamic rows <= tol, in SI units (m/s^2, rad/s^2); the
+        default 1e-10 is met to ~1e-11 for n = 1 and ~1e-13 for n = 2..20.
     max_iter : int
         Newton iterations per continuation step.
     continuation : int
