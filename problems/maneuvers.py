@@ -21,7 +21,7 @@ import numpy as np
 from tether_ocp import (StateFeedback, TimeVaryingFeedback, bryson, build_model, find_equilibrium, finite_horizon_lq, linearize, lqr,
                         paper_1994, paper_1994_calibrated, polynomial_tracking_lq, simulate)
 from tether_ocp.plotting import Curve, Panel, bar_chart, time_histories
-from tether_ocp.studies import Progress, provenance, results_dir, save_figure, write_json, write_text
+from tether_ocp.studies import Progress, provenance, write_results
 from tether_ocp.weights import DEFAULT_CONTROL_LIMITS, TERMINAL_LIMITS, StateLimits, max_control_vector, max_state_vector
 
 NAME = "maneuvers"
@@ -267,12 +267,7 @@ def figures(s, trajs, cfg):
 def main(cfg: Config = Config()) -> None:
     prog = Progress(NAME)
     summary, trajs = run(cfg, prog)
-    out = results_dir(NAME)
-    for fname, fig in figures(summary, trajs, cfg):
-        save_figure(fig, out / fname)
-    write_text(out / "table.md", table_markdown(summary))
-    write_json(out / "summary.json", summary)
-    prog.note(f"wrote {out}")
+    write_results(NAME, summary, figures(summary, trajs, cfg), {"table.md": table_markdown(summary)}, prog)
 
 
 if __name__ == "__main__":

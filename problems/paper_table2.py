@@ -24,7 +24,7 @@ from tether_ocp.calibration import (eigen_report, equilibrium_report, fit_table2
 from tether_ocp.paper_data import PAPER_EQUILIBRIUM_KM, TABLE2_A, TABLE2_EIGENVALUES, TABLE2_TYPOS, paper_perturbed_state
 from tether_ocp.params import CALIBRATED_VALUES
 from tether_ocp.plotting import Curve, Panel, eigenvalue_map, time_histories
-from tether_ocp.studies import Progress, provenance, results_dir, save_figure, write_json, write_text
+from tether_ocp.studies import Progress, provenance, write_results
 
 NAME = "paper_table2"
 PAPER_NAMES = ("phi", "theta", "eps", "Phi", "Theta", "Psi", "v1", "v2", "v3", "p", "q", "r")
@@ -285,12 +285,7 @@ def figures(s, histories):
 def main(cfg: Config = Config()) -> None:
     prog = Progress(NAME, 4)
     summary, histories = run(cfg, prog)
-    out = results_dir(NAME)
-    for fname, fig in figures(summary, histories):
-        save_figure(fig, out / fname)
-    write_text(out / "table2.md", table_markdown(summary))
-    write_json(out / "summary.json", summary)
-    prog.note(f"wrote {out}")
+    write_results(NAME, summary, figures(summary, histories), {"table2.md": table_markdown(summary)}, prog)
 
 
 if __name__ == "__main__":

@@ -18,7 +18,7 @@ import numpy as np
 from tether_ocp import build_model, find_equilibrium, linearize, paper_1994, simulate, simulate_linear
 from tether_ocp.paper_data import PAPER_IMPULSE, paper_perturbed_state
 from tether_ocp.plotting import Curve, Panel, time_histories
-from tether_ocp.studies import Progress, provenance, results_dir, save_figure, write_json
+from tether_ocp.studies import Progress, provenance, write_results
 
 NAME = "paper_uncontrolled"
 
@@ -96,11 +96,7 @@ def main(cfg: Config = Config()) -> None:
     prog = Progress(NAME, 1)
     prog.step("equilibrium, linearization, two-orbit nonlinear and linear runs")
     summary, data = run(cfg)
-    out = results_dir(NAME)
-    for fname, fig in figures(data):
-        save_figure(fig, out / fname)
-    write_json(out / "summary.json", summary)
-    prog.note(f"wrote {out}")
+    write_results(NAME, summary, figures(data), progress=prog)
 
 
 if __name__ == "__main__":

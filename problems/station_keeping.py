@@ -23,7 +23,7 @@ from tether_ocp.metrics import libration_decay, time_constants, trajectory_metri
 from tether_ocp.paper_data import paper_perturbed_state
 from tether_ocp.perturbations import PAPER_STATION_KEEPING
 from tether_ocp.plotting import Axes, Curve, Panel, time_histories, xy_figure
-from tether_ocp.studies import Progress, provenance, results_dir, save_figure, write_json
+from tether_ocp.studies import Progress, provenance, write_results
 from tether_ocp.weights import DEFAULT_CONTROL_LIMITS, StateLimits, max_control_vector, max_state_vector
 
 NAME = "station_keeping"
@@ -251,11 +251,7 @@ def figures(summary, trajs, cfg):
 def main(cfg: Config = Config()) -> None:
     prog = Progress(NAME)
     summary, trajs = run(cfg, prog)
-    out = results_dir(NAME)
-    for fname, fig in figures(summary, trajs, cfg):
-        save_figure(fig, out / fname)
-    write_json(out / "summary.json", summary)
-    prog.note(f"wrote {out}")
+    write_results(NAME, summary, figures(summary, trajs, cfg), progress=prog)
 
 
 if __name__ == "__main__":

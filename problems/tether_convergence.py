@@ -18,7 +18,7 @@ import numpy as np
 from tether_ocp import build_model, find_equilibrium, linearize, modal_analysis, paper_1994
 from tether_ocp.calibration import equilibrium_report
 from tether_ocp.plotting import Axes, Curve, xy_figure
-from tether_ocp.studies import Progress, provenance, results_dir, save_figure, write_json, write_text
+from tether_ocp.studies import Progress, provenance, write_results
 
 NAME = "tether_convergence"
 TRACKED = ("in-plane libration", "out-of-plane libration", "in-plane transverse 1", "out-of-plane transverse 1",
@@ -117,12 +117,7 @@ def figures(s, shapes):
 def main(cfg: Config = Config()) -> None:
     prog = Progress(NAME, len(cfg.n_values))
     summary, shapes = run(cfg, prog)
-    out = results_dir(NAME)
-    for fname, fig in figures(summary, shapes):
-        save_figure(fig, out / fname)
-    write_text(out / "table.md", table_markdown(summary))
-    write_json(out / "summary.json", summary)
-    prog.note(f"wrote {out}")
+    write_results(NAME, summary, figures(summary, shapes), {"table.md": table_markdown(summary)}, prog)
 
 
 if __name__ == "__main__":

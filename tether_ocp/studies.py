@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["results_dir", "to_jsonable", "write_json", "write_text", "save_figure", "Progress", "provenance"]
+__all__ = ["results_dir", "to_jsonable", "write_json", "write_text", "save_figure", "write_results", "Progress", "provenance"]
 
 
 def results_dir(name: str) -> Path:
@@ -124,3 +124,17 @@ class Progress:
 
     def note(self, what: str) -> None:
         print(f"[{self.study}] ({time.perf_counter() - self.start:6.1f} s) {what}", file=sys.stderr, flush=True)
+
+
+def write_results(name: str, summary: dict, figures=(), texts: dict[str, str] | None = None, progress: Progress | None = None) -> Path:
+    """Write one study's results into ``results/<name>/``: each (file name, figure) of `figures` as PNG,
+    each (file name, text) of `texts`, and `summary.json` last (so a complete summary means complete results)."""
+    out = results_dir(name)
+    for fname, fig in figures:
+        save_figure(fig, out / fname)
+    for fname, text in (texts or {}).items():
+        write_text(out / fname, text)
+    write_json(out / "summary.json", summary)
+    if progress is not None:
+        progress.note(f"wrote {out}")
+    return out
