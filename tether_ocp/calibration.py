@@ -16,26 +16,23 @@ checks the preset against it.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import least_squares, linear_sum_assignment
 
-from .atmosphere import ExponentialAtmosphere
 from .equilibrium import Equilibrium, find_equilibrium
 from .linearization import LinearSystem, Mode, linearize, modal_analysis
 from .model import TetherModel, build_model
 from .paper_data import PAPER_EQUILIBRIUM_KM, TABLE2_EIGENVALUES
-from .params import SystemParams, paper_1994
+from .params import SystemParams, calibrated_params, paper_1994, paper_equilibrium_altitude_m
 
 __all__ = ["equilibrium_report", "eigen_report", "match_modes", "fit_table2", "CalibrationResult", "paper_equilibrium_altitude", "table2_residuals", "calibrated_params"]
 
 
 def paper_equilibrium_altitude(params: SystemParams | None = None) -> float:
     """Altitude (m) of the paper's printed equilibrium (x = -24.55 km, z = -98.73 km) over the spherical Earth."""
-    p = params or paper_1994()
-    x, z = PAPER_EQUILIBRIUM_KM["x_km"] * 1e3, PAPER_EQUILIBRIUM_KM["z_km"] * 1e3
-    return float(np.hypot(x, p.orbit.radius + z) - p.orbit.earth_radius)
+    return paper_equilibrium_altitude_m((params or paper_1994()).orbit)
 
 
 def equilibrium_report(model: TetherModel, eq: Equilibrium) -> dict:
@@ -104,12 +101,6 @@ class CalibrationResult:
     success: bool
     message: str
     evaluations: int
-
-
-def calibrated_params(base: SystemParams, rho0: float, H: float, Cm_alpha: float, h0: float | None = None) -> SystemParams:
-    """`base` with an exponential atmosphere (rho0 at h0, scale height H) and the given Cm_alpha."""
-    h0 = paper_equilibrium_altitude(base) if h0 is None else h0
-    return replace(base, atmosphere=ExponentialAtmosphere(rho0, h0, H), aero=replace(base.aero, Cm_alpha=Cm_alpha))
 
 
 def table2_residuals(params: SystemParams) -> tuple[dict, TetherModel, Equilibrium, LinearSystem, list[Mode]]:

@@ -14,7 +14,7 @@ this package had to choose where the OCR'd table is garbled (see :class:`AeroCoe
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 
 from .atmosphere import ExponentialAtmosphere, USStandardAtmosphere1976
 from .errors import ParameterError
@@ -27,6 +27,7 @@ __all__ = [
     "SystemParams",
     "paper_1994",
     "paper_1994_calibrated",
+    "calibrated_params",
     "CALIBRATED_VALUES",
     "MU_EARTH",
     "R_EARTH",
@@ -263,6 +264,15 @@ def paper_equilibrium_altitude_m(orbit: OrbitParams | None = None) -> float:
     return math.hypot(-24.55e3, o.radius - 98.73e3) - o.earth_radius
 
 
+def calibrated_params(base: SystemParams, rho0: float, H: float, Cm_alpha: float, h0: float | None = None) -> SystemParams:
+    """`base` with an exponential atmosphere (`rho0` at `h0`, scale height `H`) and the given `Cm_alpha`.
+
+    `h0` defaults to the altitude of the paper's printed equilibrium for `base`'s orbit.
+    """
+    h0 = paper_equilibrium_altitude_m(base.orbit) if h0 is None else h0
+    return replace(base, atmosphere=ExponentialAtmosphere(rho0, h0, H), aero=replace(base.aero, Cm_alpha=Cm_alpha))
+
+
 def paper_1994_calibrated() -> SystemParams:
     """Table 1 with the inputs that reproduce Table 2 (see :data:`CALIBRATED_VALUES`).
 
@@ -270,8 +280,5 @@ def paper_1994_calibrated() -> SystemParams:
     (density 13 % above the US Standard Atmosphere 1976 there) and ``Cm_alpha = -0.0396`` instead of
     Table 1's -0.5. Everything else is Table 1.
     """
-    base = paper_1994()
-    atm = ExponentialAtmosphere(CALIBRATED_VALUES["rho0_kg_m3"], paper_equilibrium_altitude_m(base.orbit), CALIBRATED_VALUES["H_m"])
-    aero = AeroCoefficients(**{**{f.name: getattr(base.aero, f.name) for f in fields(base.aero)}, "Cm_alpha": CALIBRATED_VALUES["Cm_alpha"]})
-    return SystemParams(vehicle=base.vehicle, aero=aero, tether=base.tether, orbit=base.orbit, atmosphere=atm,
-                        name="paper_1994_calibrated (fit to Table 2)")
+    v = CALIBRATED_VALUES
+    return replace(calibrated_params(paper_1994(), v["rho0_kg_m3"], v["H_m"], v["Cm_alpha"]), name="paper_1994_calibrated (fit to Table 2)")

@@ -8,7 +8,7 @@ renders one to PNG bytes with deterministic metadata for :mod:`tether_ocp.studie
 from __future__ import annotations
 
 import io
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Sequence
 
 import matplotlib
@@ -40,7 +40,6 @@ class Panel:
     curves: Sequence[Curve]
     ylabel: str
     title: str = ""
-    extra: dict = field(default_factory=dict)
 
 
 def time_histories(panels: Sequence[Panel], title: str, xlabel: str = "time (orbits)", ncols: int = 1, width: float = 8.0) -> plt.Figure:
