@@ -5,6 +5,14 @@ closed-loop eigenvalues) meet its targets — at most 0.5 ms per call for 12 sta
 126 states, relative Riccati residual at most 1e-12 — and how does it compare with scipy's CARE
 solver alone (no validation, no gain, no eigenvalues)?
 
+What one ``lqr`` call does here: the validation (shapes, finiteness, definiteness of Q and R, then
+the PBH tests on the modes with Re λ ≥ -1e-12·‖A‖₁, from one LAPACK dgeev of A with its left
+eigenvectors); the real Schur form of the balanced Hamiltonian (dgees unordered, then dtrsen moves
+the stable half first, with no Python selection callback); a Newton–Kleinman step reusing that
+Schur form (one, on these systems); the gain; the closed-loop eigenvalues (dgeev). At 12 states
+about half of the time is LAPACK (the 24 x 24 Schur form alone a quarter), the rest numpy and
+Python call overhead.
+
 Setup: seeded random systems shaped like a linearized tethered vehicle: lightly damped oscillators
 (ζ in [1e-3, 5e-2], ω log-uniform in [1e-3, 1] rad/s), two unstable oscillators and one unstable
 real mode, mixed by a random well-conditioned change of coordinates; dense B with m = 3 or 6

@@ -409,6 +409,51 @@ def test_not_detectable_with_cross_term():
         lqr(1.0, 1.0, 1.0, 1.0, 1.0)
 
 
+def test_unstable_mode_among_many_stable_ones():
+    # 20 states, one unstable mode (λ = 0.5) in mixed coordinates, the other 19 stable: the PBH
+    # tests look at that mode alone, and the errors still name it and the state dominating it
+    n = 20
+    rng = np.random.default_rng(8)
+    T = np.eye(n) + 0.1 * rng.standard_normal((n, n))
+    T[7, 0] = 5.0  # x = T z: mode z₀ shows up mostly in state 7
+    A = T @ np.diag(np.r_[0.5, -np.linspace(0.5, 3.0, n - 1)]) @ np.linalg.inv(T)
+    Bm = rng.standard_normal((n, 2))
+    assert lqr(A, T @ Bm, np.eye(n), np.eye(2)).riccati_residual <= RESIDUAL_TOL
+    Bm[0] = 0.0  # the inputs no longer reach z₀
+    with pytest.raises(ControlDesignError, match=r"\(A, B\) must be stabilizable; mode λ = 0\.5\+0j .*state 7 "):
+        lqr(A, T @ Bm, np.eye(n), np.eye(2))
+    Bm[0] = 1.0
+    v = T[:, 0]  # the mode's eigenvector: a weight blind to it alone leaves it unobservable
+    with pytest.raises(ControlDesignError, match=r"must be detectable; mode λ = 0\.5\+0j .*state 7 "):
+        lqr(A, T @ Bm, np.eye(n) - np.outer(v, v) / (v @ v), np.eye(2))
+
+
+def test_any_array_layout_gives_the_same_design():
+    # float64 arrays take a shorter validation path than lists or other layouts; same result
+    A, B, Q, R, N = random_system(6, 2, seed=21, cross=True)
+    for cross in (None, N):
+        ref = lqr(A, B, Q, R, cross)
+        alt = lqr(A.tolist(), np.asfortranarray(B), Q.T, R.tolist(), None if cross is None else cross.tolist())
+        np.testing.assert_allclose(alt.S, ref.S, rtol=1e-12, atol=1e-12 * np.abs(ref.S).max())
+        np.testing.assert_allclose(alt.K, ref.K, rtol=1e-12, atol=1e-12 * np.abs(ref.K).max())
+        assert alt.method == ref.method
+
+
+def test_weights_at_the_validation_tolerances():
+    # the rules are: symmetric within 1e-10 (relative), Q ⪰ -1e-10·max|λ|, R ≻ 1e-12·λmax
+    A, B = np.array([[0.0, 1.0], [0.0, 0.0]]), np.array([[0.0], [1.0]])
+    Q = np.eye(2)
+    Q[0, 1] = 1e-12  # nearly symmetric: its symmetric part is used
+    np.testing.assert_allclose(lqr(A, B, Q, R1).S, lqr(A, B, 0.5 * (Q + Q.T), R1).S, rtol=1e-14)
+    stable = -np.diag([1.0, 2.0])
+    assert lqr(stable, np.eye(2), np.diag([1.0, -0.7e-10]), np.eye(2)).riccati_residual <= RESIDUAL_TOL
+    with pytest.raises(ParameterError, match=r"`Q` must be positive semidefinite; its smallest eigenvalue is -2e-10"):
+        lqr(stable, np.eye(2), np.diag([1.0, -2e-10]), np.eye(2))
+    assert lqr(A, np.eye(2), Q2, np.diag([1.0, 1.5e-12])).riccati_residual <= RESIDUAL_TOL
+    with pytest.raises(ParameterError, match=r"`R` must be positive definite; its smallest eigenvalue is 5e-13"):
+        lqr(A, np.eye(2), Q2, np.diag([1.0, 0.5e-12]))
+
+
 # ------------------------------------------------------------------------------------------------
 # Bryson's rule
 # ------------------------------------------------------------------------------------------------
