@@ -7,7 +7,9 @@ with the LQR gain product u = u_eq − K (x − x_eq); and which OSQP tolerance 
 input within 1 % of its bound range of the accurate QP solution while the inputs saturate.
 
 Setup: a closed loop of `steps` samples on the exact ZOH discretization of the linear model (the
-plant equals the prediction model, so timing is not blurred by model error), started from a
+plant equals the prediction model, so timing is not blurred by model error; note that this also
+makes LinearMPC's shifted warm start exact wherever the plan's last move is unsaturated, so with
+model error expect more iterations per step than here), started from a
 disturbance whose (unconstrained) LQR move is `kick_factor` x the deflection limit and kicked by a
 second one halfway, so the inputs saturate part of the time. Weights: Bryson's rule
 Q = diag(1/x_scale²), R = I/0.35²; Riccati terminal weight; the state bound ε ≥ 0 on the tether
@@ -18,9 +20,15 @@ Targets (from the project brief): median <= 1 ms at horizon 20 and <= 3 ms at 10
 <= 3x median; >= 20x faster than Ipopt per step; at a tolerance meeting the 1 % accuracy.
 
 Run: ``.venv/bin/python bench/mpc.py`` (the paper model when ``tether_ocp.build_model`` exists,
-else the synthetic stand-in), ``--stand-in`` to force the stand-in, ``--steps N``. Prints tables;
-writes nothing. Step times are wall clock (``perf_counter``) and thread CPU time
-(``thread_time``), the latter being robust to other processes sharing the machine.
+else the synthetic stand-in), ``--stand-in`` to force the stand-in, ``--steps N``, ``--repeats R``.
+Prints tables; writes nothing. Step times are wall clock (``perf_counter``) and thread CPU time
+(``thread_time``). The latter is less sensitive to other processes sharing the machine, not
+immune (shared cores and caches slow a thread down too), so each timed run is repeated R times
+(default 3; OSQP: a fresh LinearMPC each time, Ipopt: the same solver, its warm start reset) and
+each step's time is the least of the R, which removes most of that interference from both alike.
+The Ipopt baseline is built once per horizon and only called per step, warm-started from the
+previous step's primal-dual solution as is (warm-starting it from the shifted plan instead, as
+LinearMPC does, made it slower when tried).
 """
 
 from __future__ import annotations
@@ -233,6 +241,16 @@ def replay(solver: IpoptQP, states: np.ndarray) -> Run:
     return Run(np.array(wall), np.array(cpu), np.array(us), states, np.zeros(n), np.array(ok), np.zeros(n, bool))
 
 
+def fastest_of(runs: list[Run]) -> Run:
+    """Per-step minimum of the times of repeated identical runs (same states, same moves): the
+    interference of other processes on this shared machine only ever adds time."""
+    first = runs[0]
+    for r in runs[1:]:
+        assert np.array_equal(r.u, first.u) and np.array_equal(r.iterations, first.iterations), "runs differ"
+    return Run(np.min([r.wall for r in runs], axis=0), np.min([r.cpu for r in runs], axis=0), first.u, first.x,
+               first.iterations, first.success, first.saturated)
+
+
 def mpc_control(mpc: LinearMPC):
     def control(x):
         s = mpc.step(x)
@@ -264,11 +282,11 @@ def ms(a: np.ndarray) -> str:
 
 
 # ---------------------------------------------------------------- main
-def run(case: Case, steps: int, slack_factor: float | None = 2.0) -> dict:
+def run(case: Case, steps: int, slack_factor: float | None = 2.0, repeats: int = 3) -> dict:
     """Tolerance sweep, timing table and targets; returns the numbers as a dict (also printed)."""
     K = lqr_gain(case)
     kicks = disturbances(case, K, case.kick_factor)
-    summary = {"case": case.name, "steps": steps, "default_eps": DEFAULT_EPS, "sweep": {}, "horizons": {}}
+    summary = {"case": case.name, "steps": steps, "repeats": repeats, "default_eps": DEFAULT_EPS, "sweep": {}, "horizons": {}}
     print(f"\n== {case.name}: {steps} closed-loop steps of {case.dt:g} s, |u - u_eq| <= {DEFLECTION_LIMIT} rad,"
           f" kicks at steps 0 and {steps // 2} with LQR demand {case.kick_factor:g}x the limit")
     print("   kick / x_scale at the kicked states:", np.array2string(
@@ -289,31 +307,45 @@ def run(case: Case, steps: int, slack_factor: float | None = 2.0) -> dict:
 
     # ---- timing at the package default tolerance (clean runs, nothing interleaved)
     clip = lambda u: np.clip(u, case.u_eq - DEFLECTION_LIMIT, case.u_eq + DEFLECTION_LIMIT)
-    lqr = closed_loop(case, lambda x: (clip(case.u_eq - K @ (x - case.x_eq)), 0, True), steps, kicks)
+    lqr = fastest_of([closed_loop(case, lambda x: (clip(case.u_eq - K @ (x - case.x_eq)), 0, True), steps, kicks)
+                      for _ in range(repeats)])
     print(f"\n-- step time [ms]: median, 95th percentile, worst; OSQP at the LinearMPC default eps = {DEFAULT_EPS:g};"
-          " Ipopt (default tol 1e-8) on the same QP at the same states")
-    print("horizon | OSQP CPU                | OSQP wall               | Ipopt CPU               |"
-          " Ipopt/OSQP  p95/med  iters med/max  sat  full QP")
+          " Ipopt (default tol 1e-8) on the same QP at the same states, warm-started from the previous step's solution;"
+          f" each step's time is the least of {repeats} identical runs (a fresh LinearMPC / a reset Ipopt each run)")
+    print("horizon | OSQP CPU                | OSQP wall               | Ipopt CPU               | Ipopt wall              |"
+          " Ipopt/OSQP CPU  wall  p95/med  iters med/max  sat  full QP  OSQP/LQR")
     for N in HORIZONS:
-        mpc = make_mpc(case, N)
-        r = closed_loop(case, mpc_control(mpc), steps, kicks)
-        ri = replay(IpoptQP(make_mpc(case, N), tol=1e-8), r.x)
+        runs = []
+        for _ in range(repeats):
+            mpc = make_mpc(case, N)
+            runs.append(closed_loop(case, mpc_control(mpc), steps, kicks))
+        r = fastest_of(runs)
+        ipopt = IpoptQP(make_mpc(case, N), tol=1e-8)  # built once; only called (and warm-started) per step
+        replays = []
+        for _ in range(repeats):
+            ipopt.warm = None
+            replays.append(replay(ipopt, r.x))
+        ri = fastest_of(replays)
         ratio = np.median(ri.cpu) / np.median(r.cpu)
+        ratio_wall = np.median(ri.wall) / np.median(r.wall)
         spread = np.percentile(r.cpu, 95) / np.median(r.cpu)
         n_full = sum(s.state_constrained for s in mpc.history)
-        print(f"{N:7d} | {ms(r.cpu)} | {ms(r.wall)} | {ms(ri.cpu)} | {ratio:9.1f}  {spread:7.2f}"
-              f"  {int(np.median(r.iterations)):5d}/{int(r.iterations.max()):5d}  {int(r.saturated.sum()):3d}  {n_full:5d}")
+        print(f"{N:7d} | {ms(r.cpu)} | {ms(r.wall)} | {ms(ri.cpu)} | {ms(ri.wall)} | {ratio:14.1f} {ratio_wall:5.1f}  {spread:7.2f}"
+              f"  {int(np.median(r.iterations)):5d}/{int(r.iterations.max()):5d}  {int(r.saturated.sum()):3d}  {n_full:7d}"
+              f"  {np.median(r.cpu) / np.median(lqr.cpu):8.0f}")
         summary["horizons"][N] = dict(
             max_input_error=summary["sweep"][(N, DEFAULT_EPS)],
             osqp_cpu_median=float(np.median(r.cpu)), osqp_cpu_p95=float(np.percentile(r.cpu, 95)),
             osqp_cpu_max=float(r.cpu.max()), osqp_wall_median=float(np.median(r.wall)),
             osqp_wall_p95=float(np.percentile(r.wall, 95)), ipopt_cpu_median=float(np.median(ri.cpu)),
-            ipopt_wall_median=float(np.median(ri.wall)), ipopt_failures=int((~ri.success).sum()), ipopt_ratio=float(ratio), p95_over_median=float(spread),
+            ipopt_wall_median=float(np.median(ri.wall)), ipopt_failures=int((~ri.success).sum()), ipopt_ratio=float(ratio),
+            ipopt_ratio_wall=float(ratio_wall), p95_over_median=float(spread),
+            p95_over_median_wall=float(np.percentile(r.wall, 95) / np.median(r.wall)),
+            lqr_ratio=float(np.median(r.cpu) / np.median(lqr.cpu)),
             saturated_steps=int(r.saturated.sum()), osqp_failures=int((~r.success).sum()), full_qp_steps=int(n_full),
         )
     print(f"LQR gain product u = u_eq - K (x - x_eq), clipped: median {1e6 * np.median(lqr.cpu):.1f} us CPU,"
-          f" worst {1e6 * lqr.cpu.max():.1f} us; OSQP/LQR at horizon 20:"
-          f" {summary['horizons'][20]['osqp_cpu_median'] / np.median(lqr.cpu):.0f}x")
+          f" {1e6 * np.median(lqr.wall):.1f} us wall, worst {1e6 * lqr.cpu.max():.1f} us CPU (OSQP/LQR: last column)")
     summary["lqr_cpu_median"] = float(np.median(lqr.cpu))
 
     # ---- what an active state bound costs
@@ -337,12 +369,16 @@ def run(case: Case, steps: int, slack_factor: float | None = 2.0) -> dict:
         ("median <= 3 ms at horizon 100", h[100]["osqp_cpu_median"] <= 3e-3),
         ("p95 <= 3x median, all horizons", all(v["p95_over_median"] <= 3 for v in h.values())),
         (">= 20x faster than Ipopt per step, all horizons", all(v["ipopt_ratio"] >= 20 for v in h.values())),
+        ("... and in wall-clock time (not a target: shared machine)", all(v["ipopt_ratio_wall"] >= 20 for v in h.values())),
         (f"input within 1 % of the accurate QP at eps = {DEFAULT_EPS:g}, all horizons",
          all(v["max_input_error"] <= ACCURACY_TARGET for v in h.values())),
         ("... and at OSQP's default eps = 1e-3", all(summary["sweep"][(N, 1e-3)] <= ACCURACY_TARGET for N in HORIZONS)),
     ]
     for text, ok in checks:
         print(f"  {'met    ' if ok else 'NOT met'}  {text}")
+    print("  ratios per horizon:", "; ".join(
+        f"{N}: Ipopt/OSQP {v['ipopt_ratio']:.1f}x CPU, {v['ipopt_ratio_wall']:.1f}x wall, p95/median {v['p95_over_median']:.2f},"
+        f" OSQP/LQR {v['lqr_ratio']:.0f}x, max input error {100 * v['max_input_error']:.2f} %" for N, v in h.items()))
     return summary
 
 
@@ -350,9 +386,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--stand-in", action="store_true", help="use the synthetic stand-in model")
     parser.add_argument("--steps", type=int, default=200, help="closed-loop samples per run (default 200)")
+    parser.add_argument("--repeats", type=int, default=3,
+                        help="identical timing runs; each step's time is their minimum (default 3)")
     args = parser.parse_args()
     t0 = time.perf_counter()
-    run(load_case(args.stand_in), args.steps)
+    run(load_case(args.stand_in), args.steps, repeats=args.repeats)
     print(f"\n(total bench time {time.perf_counter() - t0:.0f} s)")
 
 

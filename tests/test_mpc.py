@@ -225,25 +225,115 @@ def test_osqp_agrees_with_ipopt_on_constrained_tracking():
 
 
 # ---------------------------------------------------------------- warm start, vectors only
+class _RecordingSolver:
+    """Stands in for the compiled OSQP solver object of a `_QP`: forwards the per-solve calls and
+    records which vectors each update passes; any other attribute (matrix or rho update, settings,
+    setup) fails the test."""
+
+    def __init__(self, ext, calls):
+        self._ext, self._calls = ext, calls
+
+    def update_data_vec(self, q=None, l=None, u=None):
+        self._calls.append(sorted(k for k, v in dict(q=q, l=l, u=u).items() if v is not None))
+        return self._ext.update_data_vec(q=q, l=l, u=u)
+
+    def warm_start(self, x, y):
+        return self._ext.warm_start(x, y)
+
+    def solve(self):
+        return self._ext.solve()
+
+    @property
+    def info(self):
+        return self._ext.info
+
+    @property
+    def solution(self):
+        return self._ext.solution
+
+    def __getattr__(self, name):
+        pytest.fail(f"OSQP solver `{name}` used per step")
+
+
 def test_warm_start_reuses_solver_and_updates_only_vectors(monkeypatch):
     A, B, Q, R, x_eq, u_eq, bounds, x, H = constrained_case(H=20)
     mpc = LinearMPC(A, B, Q, R, dt=0.2, horizon=H, x_eq=x_eq, u_eq=u_eq, **bounds, eps_abs=1e-5, eps_rel=1e-5,
                     warm_start="previous")
-    solvers = [mpc._relaxed.solver, mpc._full.solver]  # the QP without and with the state-bound rows
+    qps = [mpc._relaxed, mpc._full]  # the QP without and with the state-bound rows
+    solvers = [qp.solver for qp in qps]
     calls = []
-    for solver in solvers:
-        original_update = solver.update
-        monkeypatch.setattr(solver, "update", lambda _f=original_update, **kw: (calls.append(sorted(kw)), _f(**kw))[1])
-        monkeypatch.setattr(solver, "setup", lambda *a, **k: pytest.fail("OSQP setup called after construction"))
-        monkeypatch.setattr(solver, "update_settings", lambda **k: pytest.fail("settings changed per step"))
+    for qp in qps:
+        assert qp.ext is not None  # the direct path to the compiled solver is available with this osqp
+        qp.ext = _RecordingSolver(qp.ext, calls)
+        for name in ("update", "setup", "update_settings"):  # the wrapper is not used per step either
+            monkeypatch.setattr(qp.solver, name, lambda *a, _n=name, **k: pytest.fail(f"OSQP.{_n} called per step"))
     first, second = mpc.step(x), mpc.step(x)
     assert first.success and second.success
     assert second.iterations < first.iterations / 5  # started at the solution: one or two termination checks
     np.testing.assert_allclose(second.u, first.u, atol=1e-4)
+    n_before_ref = len(calls)
     mpc.step(x, x_ref=x_eq + 0.1)
     mpc.step(x)
-    assert [mpc._relaxed.solver, mpc._full.solver] == solvers
+    assert [qp.solver for qp in qps] == solvers
     assert calls and all(set(c) <= {"q", "l", "u"} for c in calls)  # no Px/Ax: the factorization is kept
+    assert all(c == ["l", "u"] for c in calls[:n_before_ref])  # q passed only when it changes
+    assert any("q" in c for c in calls[n_before_ref:])
+
+
+def test_public_osqp_api_fallback_gives_the_same_steps():
+    """Without the compiled solver object (another osqp version), the wrapper's update/solve are used."""
+    A, B, Q, R, x_eq, u_eq, bounds, x, H = constrained_case(H=15)
+    fast = LinearMPC(A, B, Q, R, dt=0.2, horizon=H, x_eq=x_eq, u_eq=u_eq, **bounds)
+    slow = LinearMPC(A, B, Q, R, dt=0.2, horizon=H, x_eq=x_eq, u_eq=u_eq, **bounds)
+    for qp in (slow._relaxed, slow._full):
+        qp.ext = None
+    for k in range(25):
+        ref = x_eq + 0.05 if k in (10, 11) else None
+        a, b = fast.step(x, x_ref=ref), slow.step(x, x_ref=ref)
+        assert (a.success, a.status, a.iterations, a.state_constrained) == (b.success, b.status, b.iterations, b.state_constrained)
+        np.testing.assert_array_equal(a.predicted_u, b.predicted_u)
+        assert a.cost == b.cost
+        x = fast.Ad @ (x - x_eq) + fast.Bd @ (a.u - u_eq) + x_eq
+
+
+@pytest.mark.parametrize("cross", [False, True])
+def test_shifted_warm_start_is_the_next_optimum_for_the_nominal_model(cross):
+    """Principle of optimality: with the Riccati terminal cost, an input bound active early in the
+    plan and an unclipped tail, the last plan advanced one stage with the move −K x_N appended
+    (and the matching multipliers) is the optimum of the next QP at the predicted state."""
+    n, m, H, dt = 4, 2, 15, 0.2
+    A, B, rng = random_system(n, m, seed=11)
+    Qc, Rc = np.eye(n), 0.1 * np.eye(m)
+    Q, R, N = discretize_cost(A, B, Qc, Rc, dt) if cross else (Qc, Rc, None)
+    x_eq, u_eq = np.zeros(n), np.zeros(m)
+    mpc = LinearMPC(A, B, Q, R, dt=dt, horizon=H, x_eq=x_eq, u_eq=u_eq, N=N, u_min=-0.5, u_max=0.5, **TIGHT)
+    x = 0.5 * rng.standard_normal(n)  # saturates the first ~6 moves
+    first = mpc.step(x)
+    assert first.success and np.any(np.abs(first.predicted_u[0]) > 0.5 - 1e-9)  # saturated now
+    assert np.all(np.abs(first.predicted_u[-1]) < 0.4)  # ... but not at the tail
+    zs, ys = (a.copy() for a in mpc._shifted(mpc._relaxed, mpc._q_zero))
+    second = mpc.step(first.predicted_x[1])
+    assert second.success
+    z, y = mpc._relaxed.last
+    np.testing.assert_allclose(zs, z, atol=1e-6)
+    np.testing.assert_allclose(ys, y, atol=1e-6 * np.abs(y).max())
+
+
+def test_osqp_settings_for_warm_started_steps():
+    """The settings bench/mpc.py was measured with: termination checked every 4 iterations on the
+    residuals only (no OSQP 1.x duality-gap test), adaptive rho only every 50 iterations, no polishing."""
+    A, B, Q, R, x_eq, u_eq, bounds, x, H = constrained_case()
+    mpc = LinearMPC(A, B, Q, R, dt=0.2, horizon=H, x_eq=x_eq, u_eq=u_eq, **bounds)
+    for qp in (mpc._relaxed, mpc._full):
+        st = qp.solver.settings
+        assert (st.check_termination, st.check_dualgap, st.warm_starting, st.polishing) == (4, 0, 1, 0)
+        assert st.adaptive_rho and st.adaptive_rho_interval == 50
+        assert (st.eps_abs, st.eps_rel) == (3e-5, 3e-5)
+    inputs_only = LinearMPC(A, B, Q, R, dt=0.2, horizon=H, x_eq=x_eq, u_eq=u_eq, u_min=bounds["u_min"],
+                            u_max=bounds["u_max"], warm_start="previous")
+    steps = [inputs_only.step(x) for _ in range(3)]  # the same QP again, started at its solution
+    assert all(s.success for s in steps) and steps[0].iterations % 4 == 0
+    assert steps[-1].iterations == 4  # stops at the first check
 
 
 def test_inactive_state_bounds_skip_the_full_qp():

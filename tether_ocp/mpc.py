@@ -48,9 +48,21 @@ from .errors import ControlDesignError, ParameterError, ShapeError
 
 __all__ = ["discretize_zoh", "discretize_cost", "MPCStep", "LinearMPC"]
 
-# OSQP checks its termination criteria every this many ADMM iterations (its default, 25, is the
-# floor of every warm-started solve; checking costs about one matrix-vector product with A and P).
-_CHECK_TERMINATION = 5
+# OSQP settings that differ from its defaults, besides the tolerances (bench/mpc.py measures them):
+# - check_termination: OSQP checks its termination criteria every this many ADMM iterations. Its
+#   default, 25, would be the floor of every warm-started solve; a check costs about as much as an
+#   iteration (residual and objective evaluation), so for the ~8 iterations a shifted warm start
+#   needs on the tether model, checking every k costs about I + k/2 + I/k iterations' worth:
+#   smallest near k = sqrt(2 I) = 4.
+# - check_dualgap: OSQP 1.x added a duality-gap test to the primal and dual residual tests of
+#   OSQP 0.6 (on by default). Off: the residual tests alone, at the tight default tolerance, keep
+#   the applied input within 1 % of its bound range of the exact QP solution (bench) and a
+#   warm-started step stops about 2 iterations earlier.
+# adaptive_rho stays on with OSQP 1.x's interval of 50 iterations: a warm-started step rarely
+# reaches 50, so rho (and the KKT factorization) change only in the long solves that need it.
+_CHECK_TERMINATION = 4
+_CHECK_DUALGAP = False
+_OSQP_SOLVED = int(osqp.SolverStatus.OSQP_SOLVED)
 
 Reference = Callable[[float], tuple[ArrayLike | None, ArrayLike | None]]
 
@@ -263,15 +275,35 @@ def _readonly(a: np.ndarray) -> np.ndarray:
 
 
 class _QP:
-    """One OSQP problem of the MPC, set up (and factorized) once; per solve only q, l, u change."""
+    """One OSQP problem of the MPC, set up (and factorized) once; per solve only q, l, u change.
 
-    def __init__(self, H: sp.csc_matrix, A: sp.csc_matrix, l: np.ndarray, u: np.ndarray,
-                 dual_blocks: list[tuple[int, int, int]], settings: dict) -> None:
-        self.l, self.u, self.n_rows, self.dual_blocks = l, u, A.shape[0], dual_blocks
-        self.n_vars = H.shape[0]
+    `input_rows` and `state_rows` are ``(offset, width)`` of the stage-major dual blocks of the
+    input-bound rows (stages k = 0..N-1) and state-bound rows (k = 1..N), width 0 when absent; the
+    rows before them are the initial-state and dynamics rows (``(N + 1) n``).
+
+    Per solve, the compiled solver object of the ``osqp`` package (``OSQP._solver``: the binding's
+    ``update_data_vec``, ``warm_start``, ``solve``, ``info``, ``solution``) is called directly when
+    it is there; the Python wrapper's ``update``/``solve`` around those same calls cost about a
+    tenth of a horizon-20 step (bound clamping and copies, a result namespace built from every
+    info field; ~25 us, measured). ``l, u`` are clamped to ``±OSQP_INFTY`` once here, as the
+    wrapper would per call. Without that object (another ``osqp`` version), the public
+    ``update``/``warm_start``/``solve`` are used: same results, slower. (The wrapper's cache for
+    its derivative functions is not kept up to date on the direct path; they are not used here.)
+    """
+
+    def __init__(self, H: sp.csc_matrix, q0: np.ndarray, A: sp.csc_matrix, l: np.ndarray, u: np.ndarray,
+                 input_rows: tuple[int, int], state_rows: tuple[int, int], settings: dict) -> None:
         self.solver = osqp.OSQP()
-        self.solver.setup(H, np.zeros(self.n_vars), A, l, u, **settings)
+        big = float(self.solver.constant("OSQP_INFTY"))
+        self.l, self.u, self.n_rows = np.maximum(l, -big), np.minimum(u, big), A.shape[0]
+        self.input_rows, self.state_rows = input_rows, state_rows
+        self.n_vars = H.shape[0]
+        self.solver.setup(H, q0, A, self.l, self.u, **settings)
+        ext = getattr(self.solver, "_solver", None)
+        self.ext = ext if all(hasattr(ext, a) for a in ("update_data_vec", "warm_start", "solve", "info", "solution")) else None
+        self._q_sent = q0  # the q OSQP holds: passed on only when it changes
         self.last: tuple[np.ndarray, np.ndarray] | None = None  # last successful (x, y)
+        self.warm_x, self.warm_y = np.zeros(self.n_vars), np.zeros(self.n_rows)  # buffers of the shifted guess
 
     def zeros(self) -> tuple[np.ndarray, np.ndarray]:
         return np.zeros(self.n_vars), np.zeros(self.n_rows)
@@ -280,31 +312,40 @@ class _QP:
         self.last = None
         self.solver.warm_start(*self.zeros())
 
-    def shifted(self, mpc: LinearMPC) -> tuple[np.ndarray, np.ndarray] | None:
-        """The last solution advanced one stage (primal by the model, duals block-wise), or None."""
-        if self.last is None:
-            return None
-        y = self.last[1].copy()
-        for offset, stages, width in self.dual_blocks:
-            Y = y[offset : offset + stages * width].reshape(stages, width)
-            Y[:-1] = Y[1:].copy()
-        return mpc._shift_primal(self.last[0]), y
-
     def solve(self, dx0: np.ndarray, q: np.ndarray, warm: tuple[np.ndarray, np.ndarray] | None):
-        """Set the initial state and linear cost, warm-start, solve; returns (OSQP result, solved?)."""
+        """Set the initial state and linear cost, warm-start, solve.
+
+        Returns ``(x, y, info, solved)``: the primal and dual solution (fresh arrays; None unless
+        solved) and OSQP's info (``iter``, ``status``, ``obj_val``, ...; read it before the next solve).
+        """
         n = dx0.size
-        self.l[:n] = -dx0
-        self.u[:n] = -dx0
-        self.solver.update(q=q, l=self.l, u=self.u)
-        if warm is not None:
-            self.solver.warm_start(x=warm[0], y=warm[1])
-        res = self.solver.solve(raise_error=False)
-        ok = int(res.info.status_val) == int(osqp.SolverStatus.OSQP_SOLVED)
+        np.negative(dx0, out=self.l[:n])
+        self.u[:n] = self.l[:n]
+        new_q = None
+        if q is not self._q_sent and not np.array_equal(q, self._q_sent):
+            new_q = self._q_sent = q  # never mutated: a fresh array of LinearMPC._q_vector or its zeros
+        ext = self.ext
+        if ext is not None:
+            ext.update_data_vec(q=new_q, l=self.l, u=self.u)
+            if warm is not None:
+                ext.warm_start(warm[0], warm[1])
+            ext.solve()
+            info = ext.info
+            ok = int(info.status_val) == _OSQP_SOLVED
+            x, y = (ext.solution.x, ext.solution.y) if ok else (None, None)  # the binding copies them out
+        else:
+            self.solver.update(l=self.l, u=self.u, **({} if new_q is None else {"q": new_q}))
+            if warm is not None:
+                self.solver.warm_start(x=warm[0], y=warm[1])
+            res = self.solver.solve(raise_error=False)
+            info = res.info
+            ok = int(info.status_val) == _OSQP_SOLVED
+            x, y = (np.array(res.x), np.array(res.y)) if ok else (None, None)
         if ok:
-            self.last = (np.array(res.x), np.array(res.y))
+            self.last = (x, y)
         else:  # do not warm-start the next sample from a diverged or infeasible iterate
             self.cold_start()
-        return res, ok
+        return x, y, info, ok
 
 
 # ---------------------------------------------------------------- the controller
@@ -346,15 +387,19 @@ class LinearMPC:
         :meth:`step` for the accepted shapes. Default: regulate to ``(x_eq, u_eq)``.
     warm_start : {"shift", "previous"}
         Initial iterate of each solve after a successful one: the last primal-dual solution
-        advanced one stage (drop stage 0, repeat the last move; the receding-horizon guess, default),
-        or the last solution as is (best when the same problem is solved again).
+        advanced one stage (the receding-horizon guess, default: drop stage 0, append the move
+        ``−K δx_N`` of the terminal cost's one-step optimum, clipped to the input bounds, its
+        successor state and the multipliers that make that last stage stationary; for the
+        nominal model and an unclipped last move this is the exact optimum of the next QP), or
+        the last solution as is (best when the same problem is solved again).
     eps_abs, eps_rel : float
         OSQP absolute and relative termination tolerances (unscaled residuals). The default 3e-5
         is tighter than OSQP's 1e-3: on the one-segment tether model with saturating inputs,
         1e-3 leaves the applied input up to ~5 % of its bound range away from the exact QP
-        solution (worst at a cold start), 3e-5 keeps it within 1 % for horizons 20 to 100 at a
-        median of ~15 warm-started iterations (``bench/mpc.py``). ``eps_abs`` also bounds the
-        state-bound violation accepted from the QP without state rows.
+        solution (worst at a cold start; ~8 % with OSQP 1.x's duality-gap test off, as here),
+        3e-5 keeps it within 1 % for horizons 20 to 100 at a median of 8 warm-started
+        iterations (``bench/mpc.py``). ``eps_abs`` also bounds the state-bound violation
+        accepted from the QP without state rows.
     polish : bool
         Let OSQP polish the ADMM solution (an extra active-set KKT solve; accurate, slower).
     max_iter : int
@@ -376,8 +421,10 @@ class LinearMPC:
     The QP (see the module docstring) is assembled and factorized once; a step updates only the
     vectors ``q, l, u`` and OSQP warm-starts from the previous primal-dual solution (shifted, see
     `warm_start`). OSQP itself may still refactorize inside a solve when its adaptive step size
-    ``rho`` changes; it checks termination every 5 iterations (its default, 25, would be the floor
-    of every warm-started solve).
+    ``rho`` changes (at most every 50 iterations, so not in a typical warm-started step). It
+    checks termination every 4 iterations (its default, 25, would be the floor of every
+    warm-started solve) on the primal and dual residuals only (``check_dualgap`` off); see the
+    settings comment at the top of this module.
 
     State bounds are handled lazily. Two OSQP problems are set up: the QP without the state-bound
     rows and the QP with them. Each step solves the first; if its plan satisfies the state bounds
@@ -491,16 +538,20 @@ class LinearMPC:
             sp.kron(sp.vstack([sp.csc_matrix((1, horizon)), sp.eye(horizon)]), Bd),
         ])]
         lo, hi = [np.zeros(nx)], [np.zeros(nx)]
-        blocks = [(0, horizon + 1, n)]  # stage-major blocks of the dual vector: (offset, stages, width)
         ui = np.flatnonzero(np.isfinite(u_lo) | np.isfinite(u_hi))
         if ui.size:
             rows.append(sp.hstack([sp.csc_matrix((horizon * ui.size, nx)), sp.kron(sp.eye(horizon), sp.eye(m, format="csr")[ui])]))
             lo.append(np.tile(u_lo[ui] - u_eq[ui], horizon))
             hi.append(np.tile(u_hi[ui] - u_eq[ui], horizon))
-            blocks.append((nx, horizon, ui.size))
         settings = dict(eps_abs=eps_abs, eps_rel=eps_rel, polishing=bool(polish), max_iter=max_iter,
                         warm_starting=True, verbose=False, check_termination=_CHECK_TERMINATION)
-        self._relaxed = _QP(H, sp.vstack(rows, format="csc"), np.concatenate(lo), np.concatenate(hi), list(blocks), settings)
+        if "check_dualgap" in vars(osqp.OSQP().ext.OSQPSettings):  # OSQP >= 1.0 has it; be safe
+            settings["check_dualgap"] = _CHECK_DUALGAP
+        input_rows = (nx, ui.size)
+        self._q_zero = np.zeros(nx + nu)  # q without references
+        self._q_zero.flags.writeable = False
+        self._relaxed = _QP(H, self._q_zero, sp.vstack(rows, format="csc"), np.concatenate(lo), np.concatenate(hi),
+                            input_rows, (0, 0), settings)
         self._full: _QP | None = None
         xi = np.flatnonzero(np.isfinite(x_lo) | np.isfinite(x_hi))
         if xi.size:  # the same QP with the state-bound rows appended (k = 1..N)
@@ -508,13 +559,25 @@ class LinearMPC:
             rows.append(sp.hstack([sel, sp.csc_matrix((horizon * xi.size, nu))]))
             lo.append(np.tile(x_lo[xi] - x_eq[xi], horizon))
             hi.append(np.tile(x_hi[xi] - x_eq[xi], horizon))
-            blocks.append((self._relaxed.n_rows, horizon, xi.size))
-            self._full = _QP(H, sp.vstack(rows, format="csc"), np.concatenate(lo), np.concatenate(hi), list(blocks), settings)
+            self._full = _QP(H, self._q_zero, sp.vstack(rows, format="csc"), np.concatenate(lo), np.concatenate(hi),
+                             input_rows, (self._relaxed.n_rows, xi.size), settings)
         # flat indices into z of the bounded states at k = 1..N, and their deviation bounds ± eps_abs
         self._bounded = (np.arange(1, horizon + 1)[:, None] * n + xi[None, :]).ravel()
         self._bounded_lo = np.tile(x_lo[xi] - x_eq[xi], horizon) - eps_abs
         self._bounded_hi = np.tile(x_hi[xi] - x_eq[xi], horizon) + eps_abs
-        self._q_zero = np.zeros(nx + nu)
+        if not np.isfinite(self._bounded_lo).any():  # one-sided bounds: skip the vacuous comparison
+            self._bounded_lo = None
+        if not np.isfinite(self._bounded_hi).any():
+            self._bounded_hi = None
+        # the move appended by the shifted warm start: the one-step optimum for the terminal cost,
+        # δu = −K δx_N with K = (R + B_dᵀP B_d)⁻¹(B_dᵀP A_d + Nᵀ) (the LQR gain when P is Riccati's)
+        G = R + Bd.T @ P @ Bd
+        self._tail_gain = -np.linalg.solve(G, Bd.T @ P @ Ad + Nx.T)  # −K
+        self._tail_G = G  # the multipliers of a clipped move are −(G (δu − δu_unclipped) + B_dᵀq_N + q_u)
+        self._tail_next = (np.vstack([Ad, P @ Ad]), np.vstack([Bd, P @ Bd]))  # (x_{N+1}, P x_{N+1}) of (δx_N, δu)
+        self._tail_closed = self._tail_next[0] + self._tail_next[1] @ self._tail_gain  # the same for δu = −K δx_N
+        self._du_lo, self._du_hi = u_lo - u_eq, u_hi - u_eq
+        self._ui = ui
         self.reset()
 
     # ------------------------------------------------------------ state of the receding horizon
@@ -591,34 +654,40 @@ class LinearMPC:
         """
         t0 = time.perf_counter()
         n, m, N = self.n_states, self.n_inputs, self.horizon
-        dx0 = _check_vector("x", x, n) - self.x_eq
+        if type(x) is np.ndarray and x.dtype == np.float64 and x.shape == (n,):  # fast path of _check_vector
+            dx0 = x - self.x_eq
+            if not np.isfinite(dx0).all():
+                _check_vector("x", x, n)  # raises
+        else:
+            dx0 = _check_vector("x", x, n) - self.x_eq
         q, c = self._q_vector(x_ref, u_ref)
 
         # ---- the QP without state-bound rows first; its solution is optimal if it respects them
         shift = self.warm_start == "shift"
         relaxed = self._relaxed
-        res, ok = relaxed.solve(dx0, q, relaxed.shifted(self) if shift else None)
-        iterations, state_constrained = int(res.info.iter), False
-        if self._full is not None and not (ok and self._within_state_bounds(res.x)):
+        x_opt, y_opt, info, ok = relaxed.solve(dx0, q, self._shifted(relaxed, q) if shift else None)
+        iterations, state_constrained = int(info.iter), False
+        if self._full is not None and not (ok and self._within_state_bounds(x_opt)):
             full = self._full
             if self._full_was_used and full.last is not None:
-                warm = full.shifted(self) if shift else None
+                warm = self._shifted(full, q) if shift else None
             elif ok:  # start from the relaxed solution, state-bound multipliers zero
-                warm = (res.x, np.concatenate([res.y, np.zeros(full.n_rows - relaxed.n_rows)]))
+                warm = (x_opt, np.concatenate([y_opt, np.zeros(full.n_rows - relaxed.n_rows)]))
             else:
                 warm = full.zeros()
-            res, ok = full.solve(dx0, q, warm)
-            iterations += int(res.info.iter)
+            x_opt, y_opt, info, ok = full.solve(dx0, q, warm)
+            iterations += int(info.iter)
             state_constrained = True
         self._full_was_used = state_constrained and ok
+        status = str(info.status)
 
         if ok:
-            dX = res.x[: self._nx].reshape(N + 1, n)
-            dU = res.x[self._nx :].reshape(N, m)
-            pred_x = dX + self.x_eq
-            pred_u = np.clip(dU + self.u_eq, self.u_min, self.u_max)  # removes only ADMM-tolerance overshoot
+            pred_x = x_opt[: self._nx].reshape(N + 1, n) + self.x_eq
+            pred_u = x_opt[self._nx :].reshape(N, m) + self.u_eq
+            np.maximum(pred_u, self.u_min, out=pred_u)  # clipping removes only ADMM-tolerance overshoot
+            np.minimum(pred_u, self.u_max, out=pred_u)
             u = pred_u[0].copy()
-            cost = 2.0 * (float(res.info.obj_val) + c)
+            cost = 2.0 * (float(info.obj_val) + c)
             self._plan_u, self._plan_age = pred_u, 0
         else:
             pred_x = np.full((N + 1, n), np.nan)
@@ -631,7 +700,7 @@ class LinearMPC:
                 u = np.clip(self.u_eq, self.u_min, self.u_max)
 
         out = MPCStep(
-            u=u, success=ok, status=str(res.info.status), iterations=iterations,
+            u=u, success=ok, status=status, iterations=iterations,
             solve_time=time.perf_counter() - t0, predicted_x=pred_x, predicted_u=pred_u, cost=cost,
             state_constrained=state_constrained,
         )
@@ -642,15 +711,60 @@ class LinearMPC:
     def _within_state_bounds(self, z: np.ndarray) -> bool:
         """Do the predicted x_1..x_N of `z` satisfy the state bounds (to `eps_abs`)?"""
         X = z[self._bounded]
-        return bool((X >= self._bounded_lo).all() and (X <= self._bounded_hi).all())
+        lo, hi = self._bounded_lo, self._bounded_hi
+        return bool((lo is None or (X >= lo).all()) and (hi is None or (X <= hi).all()))
 
-    def _shift_primal(self, z: np.ndarray) -> np.ndarray:
-        """Advance a primal solution one stage: drop stage 0, repeat the last move, propagate x_N."""
-        n, m, N = self.n_states, self.n_inputs, self.horizon
-        X, U = z[: self._nx].reshape(N + 1, n), z[self._nx :].reshape(N, m)
-        Xs = np.vstack([X[1:], self.Ad @ X[-1] + self.Bd @ U[-1]])
-        Us = np.vstack([U[1:], U[-1:]])
-        return np.concatenate([Xs.ravel(), Us.ravel()])
+    def _shifted(self, qp: _QP, q: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+        """The last solution of `qp` advanced one stage, as a primal-dual warm start (or None).
+
+        Stages 1..N become 0..N-1; the appended move is ``δu_N = −K δx_N`` (clipped to the input
+        bounds), the appended state its successor, and the appended multipliers satisfy the
+        stationarity conditions of that last stage for the linear cost `q` of this solve:
+        dynamics ``y = P x_{N+1} + q_N`` and input bounds ``−(R δu + Nᵀδx_N + q_u + B_dᵀy)``
+        (zero unless the move was clipped), state bounds zero. For the nominal model and an
+        unclipped tail move this is the exact optimum of the shifted QP (principle of optimality
+        with the Riccati terminal cost), so ADMM stops at its first termination check.
+        """
+        if qp.last is None:
+            return None
+        z, y = qp.last
+        zs, ys = qp.warm_x, qp.warm_y
+        n, m, nx = self.n_states, self.n_inputs, self._nx
+        e = nx - n  # offset of δx_N in z (and of the last dynamics multipliers in y)
+        N = self.horizon
+        zs[:e] = z[n:nx]  # stages 1..N -> 0..N-1; the new last stage is set below
+        zs[nx : nx + (N - 1) * m] = z[nx + m :]
+        ys[:e] = y[n:nx]
+        xN = z[e:nx]
+        v = self._tail_gain @ xN  # the unclipped move −K δx_N
+        du = np.minimum(np.maximum(v, self._du_lo), self._du_hi)
+        clipped = not (du == v).all()
+        if clipped:
+            Wx, Wu = self._tail_next
+            nxt = Wx @ xN + Wu @ du  # [x_{N+1}; P x_{N+1}]
+        else:
+            nxt = self._tail_closed @ xN
+        zs[e:nx] = nxt[:n]
+        zs[-m:] = du
+        ys[e:nx] = nxt[n:]
+        referenced = q is not self._q_zero
+        if referenced:
+            ys[e:nx] += q[e:nx]
+        o, w = qp.input_rows
+        if w:
+            ys[o : o + (N - 1) * w] = y[o + w : o + N * w]
+            if clipped or referenced:
+                g = self._tail_G @ (du - v)  # R δu + Nᵀδx_N + B_dᵀP x_{N+1}, zero for an unclipped move
+                if referenced:
+                    g += self.Bd.T @ q[e:nx] + q[-m:]
+                ys[o + (N - 1) * w : o + N * w] = -g[self._ui]
+            else:
+                ys[o + (N - 1) * w : o + N * w] = 0.0
+        o, w = qp.state_rows
+        if w:
+            ys[o : o + (N - 1) * w] = y[o + w : o + N * w]
+            ys[o + (N - 1) * w : o + N * w] = 0.0
+        return zs, ys
 
     # ------------------------------------------------------------ as a simulation controller
     def __call__(self, t: float, x: np.ndarray) -> np.ndarray:
