@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from tether_ocp import ParameterError, SolverError, bryson, finite_horizon_lq, linearize
-from tether_ocp.ocp import ControlBounds, OCPSpec, TerminalTarget, TetherSlack, solve_ocp
+from tether_ocp.ocp import ControlBounds, OCPSpec, TensionBounds, TerminalTarget, TetherSlack, solve_ocp
 from tether_ocp.weights import TERMINAL_LIMITS, max_control_vector, max_state_vector
 
 from conftest import model_and_equilibrium
@@ -115,3 +115,102 @@ def test_nonlinear_ocp_with_both_constraints():
                            constraints=(ControlBounds(-np.full(3, bound), np.full(3, bound)), TetherSlack())))
     assert r.success, r.message
     assert np.all(np.abs(r.u) <= bound * (1 + 1e-6)) and r.x[:, m.idx_eps(1)].min() >= -1e-6
+
+
+@pytest.mark.parametrize("integrator, substeps", [("collocation", 4), ("rk4", 10)])
+def test_ocp_integrator_against_the_simulator(integrator, substeps):
+    # the OCP's own discretized dynamics (the constraints Ipopt enforces), replayed under a piecewise-constant
+    # elevator schedule (random +-2 deg steps; aileron and rudder at trim, since random roll commands spin the
+    # vehicle), against the CVODES simulator at rtol 1e-10 on the same schedule (nonlinear model); then with
+    # a quarter of the step, to show the error converges
+    from tether_ocp import simulate
+    from tether_ocp.ocp import integrate_controls
+
+    m, eq, lin, Q, R, S_f, z_f, t_f = _problem(t_f=1000.0)
+    N = 20
+    h = t_f / N
+    rng = np.random.default_rng(3)
+    u = np.tile(eq.u, (N, 1))
+    u[:, 0] += np.radians(2.0) * rng.uniform(-1, 1, N)
+
+    class Schedule:  # a sampled controller: called at every sample time and held
+        sample_time = h
+
+        def __call__(self, t, xx):
+            return u[min(int(round(t / h)), N - 1)]
+
+    tr = simulate(m, eq.x, t_f, Schedule(), t_eval=np.arange(N + 1) * h)
+    assert tr.success
+    exc = np.maximum(np.max(np.abs(tr.x - eq.x), axis=0), 1e-12)
+    names = list(m.state_names)
+    # the elevator moves the in-plane states; phi_1 and the lateral states barely move (excursion ~0)
+    inplane = [names.index(s) for s in ("theta_1", "eps_1", "v3_1", "Theta", "q")]
+    errs = []
+    for sub in (substeps, 4 * substeps):
+        x = integrate_controls(m, _spec(m, eq, Q, R, S_f, z_f, t_f, N, substeps=sub, integrator=integrator), u)
+        errs.append(np.max(np.abs(x - tr.x), axis=0) / exc)
+    coarse, fine = errs
+    # measured (error / excursion of theta_1, eps_1, v3_1, Theta, q): collocation at 12.5 s steps 2e-4, 2e-3,
+    # 3e-2, 0.58, 0.68 (the 18 s pitch mode is not resolved; the ablation study uses 25 s: 4e-4 on theta_1), at
+    # 3.1 s 1e-7, 1e-6, 2e-5, 4e-4, 4e-4; rk4 at 5 s 2e-4 .. 0.84, at 1.25 s 2e-6 .. 7e-3
+    assert coarse[names.index("theta_1")] < 1e-3, dict(zip(names, coarse))
+    assert np.max(fine[inplane]) < 1e-2, dict(zip(names, fine))
+    assert np.all(fine[inplane] < 0.1 * coarse[inplane]), (coarse[inplane], fine[inplane])
+
+
+def test_gauss_legendre_coefficients_integrate_and_differentiate_polynomials_exactly():
+    from tether_ocp.ocp import gauss_legendre
+
+    for d in (1, 2, 3, 5):
+        tau, C, D, B = gauss_legendre(d)
+        nodes = np.concatenate([[0.0], tau])
+        for k in range(d + 1):  # degree <= d polynomials: derivative at the points, end value, integral
+            vals = nodes**k
+            assert C.T @ vals == pytest.approx(k * tau ** max(k - 1, 0) if k else np.zeros(d), abs=1e-12)
+            assert D @ vals == pytest.approx(1.0, abs=1e-12)
+        for k in range(2 * d):  # Gauss quadrature is exact to degree 2d - 1
+            assert B @ nodes**k == pytest.approx(1.0 / (k + 1), abs=1e-12)
+    with pytest.raises(ParameterError, match="degree"):
+        gauss_legendre(0)
+
+
+def test_gauss_newton_hessian_equals_the_exact_one_on_the_linear_model():
+    # with linear dynamics the constraints have no curvature: both Hessians are the same matrix, so the
+    # solutions agree to solver tolerance
+    m, eq, lin, Q, R, S_f, z_f, t_f = _problem()
+    exact = solve_ocp(lin, _spec(m, eq, Q, R, S_f, z_f, t_f, 40))
+    gn = solve_ocp(lin, _spec(m, eq, Q, R, S_f, z_f, t_f, 40, hessian="gauss-newton"))
+    assert exact.success and gn.success
+    assert gn.cost == pytest.approx(exact.cost, rel=1e-7)
+    np.testing.assert_allclose(gn.u, exact.u, atol=1e-6 * np.max(np.abs(exact.u - eq.u)))
+
+
+def test_collocation_and_rk4_agree_on_the_linear_optimum():
+    m, eq, lin, Q, R, S_f, z_f, t_f = _problem()
+    col = solve_ocp(lin, _spec(m, eq, Q, R, S_f, z_f, t_f, 50, substeps=4))
+    rk = solve_ocp(lin, _spec(m, eq, Q, R, S_f, z_f, t_f, 50, substeps=20, integrator="rk4"))
+    assert col.success and rk.success
+    # the same discrete problem up to the integrators' errors (rk4 at 2 s steps, collocation at 10 s)
+    assert col.cost == pytest.approx(rk.cost, rel=2e-3)
+
+
+def test_tension_bounds_hold_and_are_reported():
+    # nonlinear model (TensionBounds needs the segment lengths): a 1 km reel-in by thrust in 400 s drops the
+    # tension below 60 % of its equilibrium value unless bounded
+    m, eq = model_and_equilibrium(1, "thrust")
+    lin = linearize(m, eq)
+    Qb, R = bryson(max_state_vector(m, eq.x), max_control_vector(m))
+    z_f = np.zeros(m.nx)
+    z_f[m.idx_eps(1)] = -1000.0
+    S_f = np.diag(1.0 / max_state_vector(m, eq.x, TERMINAL) ** 2)
+    T_eq = m.params.tether.EA * eq.x[m.idx_eps(1)] / m.sigma[0]
+    spec = _spec(m, eq, 1e-3 * Qb, 1e-2 * R, S_f, z_f, 400.0, 40)
+    free = solve_ocp(m, spec)
+    t_min = 0.6 * T_eq
+    assert free.success and (m.params.tether.EA * free.x[:, m.idx_eps(1)] / m.sigma[0]).min() < t_min
+    r = solve_ocp(m, _spec(m, eq, 1e-3 * Qb, 1e-2 * R, S_f, z_f, 400.0, 40, constraints=(TensionBounds(t_min=t_min),)))
+    assert r.success, r.message
+    tension = m.params.tether.EA * r.x[1:, m.idx_eps(1)] / m.sigma[0]
+    assert tension.min() >= t_min * (1 - 1e-6) and r.cost >= free.cost
+    act = {a["name"]: a for a in r.activity}
+    assert act["tension"]["n_active"] > 0 and act["tension"]["multiplier_sum"] > 0

@@ -8,9 +8,25 @@ point, and named constraints that a study switches on and off. Out: an :class:`O
 multipliers per named constraint and an activity report; ``check()`` raises with the worst-violated
 named constraints. A failed solve is a result, never a traceback.
 
-Integrator: fixed-step RK4 with `substeps` steps per interval (its accuracy against the CVODES
-simulator is checked in the tests); the slack constraint can also be imposed at every RK4 substep.
-Variables are scaled by the Bryson-type sizes in ``OCPSpec.state_scale`` / ``control_scale``.
+Integrators (``OCPSpec.integrator``; the accuracy of both against the CVODES simulator is checked in
+the tests):
+
+* ``"collocation"`` (default): on each shooting interval, `substeps` Gauss–Legendre collocation
+  steps of `degree` points (A-stable, order 2·degree, no numerical damping of the lightly damped
+  pitch mode). The stage values are lifted into the NLP (Albersmeyer & Diehl's lifted multiple
+  shooting; algebraically the same as direct collocation), so every derivative Ipopt needs is a
+  derivative of the 452-instruction right-hand side at one point. This is what makes the nonlinear
+  OCP fast: the RK4 alternative differentiates a chain of 4·substeps right-hand sides per interval
+  twice, which costs about 100x more per Ipopt iteration.
+* ``"rk4"``: `substeps` classical RK4 steps per interval, the state and running cost integrated
+  together (the shooting map is explicit; only the nodes are variables).
+
+The running cost is integrated by the integrator's own quadrature (Gauss weights, or RK4 on the
+cost as an extra state). The slack constraint can also be imposed at the integrator's interior
+points (collocation points or RK4 substeps). Bounds on single variables (control bounds, slack,
+tension bounds at the nodes and at collocation points) are passed to Ipopt as variable bounds,
+everything else as constraints. Variables are scaled by the Bryson-type sizes in
+``OCPSpec.state_scale`` / ``control_scale``.
 """
 
 from __future__ import annotations
@@ -26,7 +42,8 @@ from .errors import ParameterError, SolverError
 from .linearization import LinearSystem
 from .model import TetherModel
 
-__all__ = ["ControlBounds", "TetherSlack", "TensionBounds", "TerminalTarget", "OCPSpec", "OCPResult", "solve_ocp", "rk4_step"]
+__all__ = ["ControlBounds", "TetherSlack", "TensionBounds", "TerminalTarget", "OCPSpec", "OCPResult", "solve_ocp", "integrate_controls",
+           "gauss_legendre", "rk4_step"]
 
 
 @dataclass(frozen=True)
@@ -78,11 +95,20 @@ class OCPSpec:
     t_f : float, s.  N : int.  x0, x_eq : (nx,).  u_eq : (nu,).  Q, S_f : (nx, nx).  R : (nu, nu).  z_f : (nx,).
     z_r : callable t -> (nx,) or None (evaluated at the nodes; the running cost is integrated by RK4 with it held per interval).
     constraints : sequence of ControlBounds, TetherSlack, TensionBounds, TerminalTarget.
-    substeps : RK4 steps per interval.
+    substeps : integration steps per interval (collocation steps, or RK4 steps).
+    integrator : "collocation" (lifted Gauss–Legendre, the default) or "rk4" (explicit shooting map).
+    degree : collocation points per collocation step (1..9; order 2·degree).
     state_scale, control_scale : (nx,), (nu,) typical deviation sizes used to scale the variables.
-    warm_start : (x (N+1, nx), u (N, nu)) or None (then x0 held and u_eq).
+    warm_start : (x (N+1, nx), u (N, nu)) or None (then u_eq).
+    warm_start_replay : False (default): the warm-start states are used as given (collocation stage
+        values interpolated linearly between the nodes). True: the initial guess is the warm-start
+        controls replayed open loop from x0 through the OCP's own integrator, which satisfies the
+        discretized dynamics exactly; use it for controls that are already piecewise constant on the
+        same grid (a previous OCP solution). Controls sampled from a continuous feedback law drift
+        open loop (measured on maneuver 1: 118 Ipopt iterations with replay against 32 without).
     max_iter, tol : Ipopt options.
     hessian : "exact" (CasADi second derivatives) or "limited-memory" (Ipopt's L-BFGS).
+    ipopt_options : extra Ipopt options (names without the "ipopt." prefix), applied last.
     """
 
     t_f: float
@@ -100,9 +126,13 @@ class OCPSpec:
     state_scale: np.ndarray | None = None
     control_scale: np.ndarray | None = None
     warm_start: tuple[np.ndarray, np.ndarray] | None = None
+    warm_start_replay: bool = False
     max_iter: int = 500
     tol: float = 1e-8
-    hessian: Literal["exact", "limited-memory"] = "exact"
+    hessian: Literal["exact", "gauss-newton", "limited-memory"] = "exact"
+    integrator: Literal["collocation", "rk4"] = "collocation"
+    degree: int = 3
+    ipopt_options: dict = field(default_factory=dict)
 
 
 @dataclass(frozen=True, eq=False)
@@ -168,6 +198,25 @@ def _dynamics(model):
     raise ParameterError(f"`model` must be a TetherModel or a LinearSystem; got {type(model).__name__}.")
 
 
+def gauss_legendre(degree: int):
+    """Collocation coefficients on [0, 1] with the start point as node 0 and `degree` Gauss–Legendre points.
+
+    Returns (tau (d,), C (d+1, d), D (d+1,), B (d+1,)): the interpolating polynomial through the
+    start x_0 and the stage values Z_1..Z_d has derivative sum_r C[r, j] Z_r / h at tau_j, end value
+    sum_r D[r] Z_r, and integral h sum_r B[r] g(Z_r) of a function g sampled at the points (B[0] = 0).
+    """
+    if not (isinstance(degree, int) and 1 <= degree <= 9):
+        raise ParameterError(f"`degree` must be an integer in 1..9; got {degree!r}.")
+    tau = np.concatenate([[0.0], (np.polynomial.legendre.leggauss(degree)[0] + 1.0) / 2.0])
+    d = degree
+    C, D, B = np.zeros((d + 1, d)), np.zeros(d + 1), np.zeros(d + 1)
+    for j in range(d + 1):
+        others = np.delete(tau, j)
+        p = np.poly1d(np.poly(others)) / np.prod(tau[j] - others)
+        D[j], C[j], B[j] = p(1.0), p.deriv()(tau[1:]), p.integ()(1.0)
+    return tau[1:], C, D, B
+
+
 def _validate(spec: OCPSpec, nx: int, nu: int):
     if not (np.isfinite(spec.t_f) and spec.t_f > 0):
         raise ParameterError(f"`spec.t_f` must be positive (s); got {spec.t_f!r}.")
@@ -175,12 +224,24 @@ def _validate(spec: OCPSpec, nx: int, nu: int):
         raise ParameterError(f"`spec.N` must be an integer >= 1; got {spec.N!r}.")
     if not (isinstance(spec.substeps, int) and spec.substeps >= 1):
         raise ParameterError(f"`spec.substeps` must be an integer >= 1; got {spec.substeps!r}.")
+    if spec.integrator not in ("collocation", "rk4"):
+        raise ParameterError(f"`spec.integrator` must be 'collocation' or 'rk4'; got {spec.integrator!r}.")
+    if spec.hessian not in ("exact", "gauss-newton", "limited-memory"):
+        raise ParameterError(f"`spec.hessian` must be 'exact', 'gauss-newton' or 'limited-memory'; got {spec.hessian!r}.")
+    if not (isinstance(spec.degree, int) and 1 <= spec.degree <= 9):
+        raise ParameterError(f"`spec.degree` must be an integer in 1..9; got {spec.degree!r}.")
     for name, shape in (("x0", (nx,)), ("x_eq", (nx,)), ("u_eq", (nu,)), ("z_f", (nx,)), ("Q", (nx, nx)), ("R", (nu, nu)), ("S_f", (nx, nx))):
         a = np.asarray(getattr(spec, name), dtype=float)
         if a.shape != shape:
             raise ParameterError(f"`spec.{name}` must have shape {shape}; got {a.shape}.")
         if not np.all(np.isfinite(a)):
             raise ParameterError(f"`spec.{name}` must be finite.")
+    for name, size in (("state_scale", nx), ("control_scale", nu)):
+        a = getattr(spec, name)
+        if a is not None:
+            a = np.asarray(a, dtype=float)
+            if a.shape != (size,) or not np.all(np.isfinite(a) & (a > 0)):
+                raise ParameterError(f"`spec.{name}` must be positive and finite, shape ({size},); got {a}.")
     for c in spec.constraints:
         if not isinstance(c, (ControlBounds, TetherSlack, TensionBounds, TerminalTarget)):
             raise ParameterError(f"`spec.constraints` items must be ControlBounds, TetherSlack, TensionBounds or TerminalTarget; got {type(c).__name__}.")
@@ -188,10 +249,127 @@ def _validate(spec: OCPSpec, nx: int, nu: int):
             lo, hi = np.asarray(c.u_min, float), np.asarray(c.u_max, float)
             if lo.shape != (nu,) or hi.shape != (nu,) or np.any(lo > hi):
                 raise ParameterError(f"`ControlBounds` must give u_min <= u_max of shape ({nu},); got {lo} and {hi}.")
+        if isinstance(c, TensionBounds) and not c.t_min <= c.t_max:
+            raise ParameterError(f"`TensionBounds` must give t_min <= t_max (N); got {c.t_min} and {c.t_max}.")
+    if not isinstance(spec.ipopt_options, dict):
+        raise ParameterError(f"`spec.ipopt_options` must be a dict; got {type(spec.ipopt_options).__name__}.")
+
+
+def _interval(f, nx, nu, spec, xe, ue, Q, R, Dx):
+    """One shooting interval: (F, stage_solver, interior offsets (s), Dx as DM).
+
+    Collocation: F(x_k, Z (nx, n_in), u, t_k, z_r at the stage points) -> (x_end, running cost, scaled
+    collocation residuals (nx, n_in)); stage_solver solves the residuals for Z given (x_k, u, t_k).
+    RK4: F(x_k, u, t_k, z_r) -> (x_end, running cost, substep states (nx, S - 1)); stage_solver None.
+    """
+    colloc = spec.integrator == "collocation"
+    h, S = spec.t_f / spec.N, spec.substeps
+    hs = h / S
+    # interior times of one interval (collocation points, or RK4 substep ends before the interval end)
+    if colloc:
+        tau, C, Dc, Bq = gauss_legendre(spec.degree)
+        offsets = np.array([(i + tj) * hs for i in range(S) for tj in tau])
+    else:
+        offsets = np.arange(1, S) * hs
+    n_in = offsets.size
+    xs, us, ts = ca.SX.sym("x", nx), ca.SX.sym("u", nu), ca.SX.sym("t")
+    Qd, Rd, xed, ued, Dxd = ca.DM(Q), ca.DM(R), ca.DM(xe), ca.DM(ue), ca.DM(Dx)
+
+    def running(x, u, zr):
+        dx, du = x - xed - zr, u - ued
+        return 0.5 * (ca.dot(dx, Qd @ dx) + ca.dot(du, Rd @ du))
+
+    if colloc:
+        d = spec.degree
+        Zs, ZRs = ca.SX.sym("z", nx, n_in), ca.SX.sym("zr", nx, n_in)
+        res, L, xa = [], 0, xs
+        for i in range(S):
+            pts = [xa] + [Zs[:, i * d + j] for j in range(d)]
+            for j in range(d):
+                slope = sum(C[r, j] * pts[r] for r in range(d + 1))
+                res.append((slope - hs * f(pts[j + 1], us, ts + (i + tau[j]) * hs)) / Dxd)
+                L = L + hs * Bq[j + 1] * running(pts[j + 1], us, ZRs[:, i * d + j])
+            xa = sum(Dc[r] * pts[r] for r in range(d + 1))
+        F = ca.Function("F", [xs, Zs, us, ts, ZRs], [xa, L, ca.horzcat(*res)]).expand()
+        zv = ca.SX.sym("zv", nx * n_in)
+        Rz = ca.Function("Rz", [zv, xs, us, ts], [ca.vec(F(xs, ca.reshape(zv, nx, n_in), us, ts, ca.DM.zeros(nx, n_in))[2])])
+        stage_solver = ca.rootfinder("collocation_step", "newton", Rz, {"error_on_fail": False, "abstol": 1e-10, "max_iter": 50})
+    else:
+        zr = ca.SX.sym("zr", nx)
+
+        def aug(z, u, t):
+            return ca.vertcat(f(z[:nx], u, t), running(z[:nx], u, zr))
+
+        zend, zmid = rk4_step(aug, ca.vertcat(xs, 0), us, ts, h, S)
+        mids = ca.horzcat(*[zz[:nx] for zz in zmid[:-1]]) if S > 1 else ca.SX(nx, 0)
+        F = ca.Function("F", [xs, us, ts, zr], [zend[:nx], zend[nx], mids]).expand()
+    if not colloc:
+        stage_solver = None
+    return F, stage_solver, offsets, Dxd
+
+
+def _replay(F, stage_solver, x0, u, h, N, nx, n_in):
+    """Integrate the discretized dynamics from x0 with the controls u: (x (N+1, nx), stage values (N n_in, nx), ok)."""
+    x = np.empty((N + 1, nx))
+    z = np.empty((N * n_in, nx)) if stage_solver is not None else None
+    x[0] = x0
+    try:
+        for k in range(N):
+            if stage_solver is not None:
+                zk = np.array(stage_solver(np.tile(x[k], n_in), x[k], u[k], k * h)).reshape(n_in, nx)
+                if not stage_solver.stats().get("success", False):
+                    return x, z, False
+                z[k * n_in:(k + 1) * n_in] = zk
+                x[k + 1] = np.array(F(x[k], zk.T, u[k], k * h, np.zeros((nx, n_in)))[0]).ravel()
+            else:
+                x[k + 1] = np.array(F(x[k], u[k], k * h, np.zeros(nx))[0]).ravel()
+    except RuntimeError:
+        return x, z, False
+    ok = bool(np.all(np.isfinite(x)) and (z is None or np.all(np.isfinite(z))))
+    return x, z, ok
+
+
+class _Bounds:
+    """Variable bounds lbx/ubx (scaled variables) built from named constraints; remembers who set what."""
+
+    def __init__(self, n):
+        self.lo, self.hi = np.full(n, -np.inf), np.full(n, np.inf)
+        self.items = {}  # name -> (indices, lo, hi (physical), scale, times)
+
+    def add(self, name, idx, lo, hi, offset, scale, times):
+        idx = np.asarray(idx, int)
+        lo, hi, offset, scale = (np.broadcast_to(np.asarray(v, float), idx.shape).copy() for v in (lo, hi, offset, scale))
+        self.lo[idx] = np.maximum(self.lo[idx], (lo - offset) / scale)
+        self.hi[idx] = np.minimum(self.hi[idx], (hi - offset) / scale)
+        new = (idx, lo, hi, offset, scale, np.asarray(times, float))
+        prev = self.items.get(name)  # the same name twice: one constraint over both sets
+        self.items[name] = new if prev is None else tuple(np.concatenate([p, q]) for p, q in zip(prev, new))
+
+
+def integrate_controls(model: TetherModel | LinearSystem, spec: OCPSpec, u) -> np.ndarray:
+    """The OCP's own discretized dynamics: x at the N + 1 nodes from spec.x0 under piecewise-constant `u` (N, nu).
+
+    The same integrator (``spec.integrator``, ``substeps``, ``degree``) that :func:`solve_ocp`
+    imposes as constraints; use it to check that integrator against the simulator. Raises
+    :class:`SolverError` if a collocation step cannot be solved.
+    """
+    f, nx, nu, _, _ = _dynamics(model)
+    _validate(spec, nx, nu)
+    u = np.asarray(u, dtype=float)
+    if u.shape != (spec.N, nu) or not np.all(np.isfinite(u)):
+        raise ParameterError(f"`u` must be finite with shape (N, nu) = ({spec.N}, {nu}); got {u.shape}.")
+    Dx = np.ones(nx) if spec.state_scale is None else np.asarray(spec.state_scale, float)
+    F, stage_solver, offsets, _ = _interval(f, nx, nu, spec, np.asarray(spec.x_eq, float), np.asarray(spec.u_eq, float),
+                                            np.asarray(spec.Q, float), np.asarray(spec.R, float), Dx)
+    x, _, ok = _replay(F, stage_solver, np.asarray(spec.x0, float), u, spec.t_f / spec.N, spec.N, nx,
+                       offsets.size if stage_solver is not None else 0)
+    if not ok:
+        raise SolverError("integrate_controls: a collocation step did not converge (Newton) or the state left the model's range.")
+    return x
 
 
 def solve_ocp(model: TetherModel | LinearSystem, spec: OCPSpec, *, verbose: bool = False, diagnose: bool = True) -> OCPResult:
-    """Solve the OCP by direct multiple shooting with Ipopt. See :class:`OCPSpec`.
+    """Solve the OCP by direct multiple shooting with Ipopt. See :class:`OCPSpec` and the module docstring.
 
     When Ipopt reports an infeasible problem and `diagnose` is True, each named constraint is dropped
     in turn and the problem re-solved: the message then names the constraints whose removal makes it
@@ -199,36 +377,58 @@ def solve_ocp(model: TetherModel | LinearSystem, spec: OCPSpec, *, verbose: bool
     """
     f, nx, nu, xnames, unames = _dynamics(model)
     _validate(spec, nx, nu)
-    N, h = spec.N, spec.t_f / spec.N
+    N, h, S = spec.N, spec.t_f / spec.N, spec.substeps
     xe, ue = np.asarray(spec.x_eq, float), np.asarray(spec.u_eq, float)
     Dx = np.ones(nx) if spec.state_scale is None else np.asarray(spec.state_scale, float)
     Du = np.ones(nu) if spec.control_scale is None else np.asarray(spec.control_scale, float)
     Q, R, S_f, z_f = (np.asarray(a, float) for a in (spec.Q, spec.R, spec.S_f, spec.z_f))
     eps_idx = [i for i, n in enumerate(xnames) if n.startswith("eps_")]
     sigma = model.sigma if isinstance(model, TetherModel) else None
+    if spec.warm_start is not None:
+        xw, uw = (np.asarray(a, float) for a in spec.warm_start)
+        if xw.shape != (N + 1, nx) or uw.shape != (N, nu):
+            raise ParameterError(f"`spec.warm_start` must be (x (N+1, nx), u (N, nu)) = ({(N + 1, nx)}, {(N, nu)}); got {xw.shape}, {uw.shape}.")
+        if not (np.all(np.isfinite(xw)) and np.all(np.isfinite(uw))):
+            raise ParameterError("`spec.warm_start` must be finite.")
+    else:
+        xw, uw = np.tile(np.asarray(spec.x0, float), (N + 1, 1)), np.tile(ue, (N, 1))
+    for c in spec.constraints:
+        if isinstance(c, TensionBounds) and sigma is None:
+            raise ParameterError("`TensionBounds` needs a TetherModel (segment lengths).")
+        if isinstance(c, TerminalTarget):
+            bad = [s for s in c.states if s not in xnames]
+            if bad:
+                raise ParameterError(f"`TerminalTarget.states` must be state names; got {bad} (states: {list(xnames)}).")
+    t_build = time.perf_counter()
 
-    # one interval: RK4 on the state and the running cost (as an extra quadrature)
-    xs, us, ts, zr = ca.SX.sym("x", nx), ca.SX.sym("u", nu), ca.SX.sym("t"), ca.SX.sym("zr", nx)
+    colloc = spec.integrator == "collocation"
+    F, stage_solver, offsets, Dxd = _interval(f, nx, nu, spec, xe, ue, Q, R, Dx)
+    n_in = offsets.size
+    xed, ued = ca.DM(xe), ca.DM(ue)
+    stage_t = (np.arange(N)[:, None] * h + offsets[None, :]).ravel()  # (N * n_in,)
+    if spec.z_r is None:
+        zr_nodes, zr_stage = np.zeros((nx, N)), np.zeros((nx, N * n_in))
+    else:
+        zr_nodes = np.column_stack([np.asarray(spec.z_r(k * h), float) for k in range(N)])
+        zr_stage = np.column_stack([np.asarray(spec.z_r(t), float) for t in stage_t]) if colloc else np.zeros((nx, 0))
+        if zr_nodes.shape != (nx, N):
+            raise ParameterError(f"`spec.z_r(t)` must return shape ({nx},); got {zr_nodes.shape[0]} rows.")
 
-    def aug(z, u, t):
-        x = z[:nx]
-        dx, du = x - xe - zr, u - ue
-        return ca.vertcat(f(x, u, t), 0.5 * (ca.dot(dx, ca.DM(Q) @ dx) + ca.dot(du, ca.DM(R) @ du)))
-
-    zend, zmid = rk4_step(aug, ca.vertcat(xs, 0), us, ts, h, spec.substeps)
-    mids = ca.horzcat(*[zz[:nx] for zz in zmid[:-1]]) if spec.substeps > 1 else ca.SX(nx, 0)
-    F = ca.Function("F", [xs, us, ts, zr], [zend[:nx], zend[nx], mids]).expand()
     Fm = F.map(N)
 
-    # scaled decision variables
-    XI = ca.MX.sym("xi", nx, N + 1)
-    ETA = ca.MX.sym("eta", nu, N)
-    X = ca.DM(xe) + ca.diag(ca.DM(Dx)) @ XI
-    U = ca.DM(ue) + ca.diag(ca.DM(Du)) @ ETA
+    # scaled decision variables: nodes, controls, (collocation) stage values
+    nX, nU, nZ = nx * (N + 1), nu * N, (nx * N * n_in if colloc else 0)
+    XI, ETA = ca.MX.sym("xi", nx, N + 1), ca.MX.sym("eta", nu, N)
+    ZI = ca.MX.sym("zeta", nx, N * n_in) if colloc else None
+    X = xed + ca.diag(Dxd) @ XI
+    U = ued + ca.diag(ca.DM(Du)) @ ETA
     tk = ca.DM(np.arange(N) * h).T
-    ZR = np.zeros((nx, N)) if spec.z_r is None else np.column_stack([np.asarray(spec.z_r(k * h), float) for k in range(N)])
-    Xn, L, M = Fm(X[:, :N], U, tk, ca.DM(ZR))
-    miss = X[:, N] - ca.DM(xe) - ca.DM(z_f)
+    if colloc:
+        Z = ca.repmat(xed, 1, N * n_in) + ca.diag(Dxd) @ ZI
+        Xn, L, RES = Fm(X[:, :N], Z, U, tk, ca.DM(zr_stage))
+    else:
+        Xn, L, M = Fm(X[:, :N], U, tk, ca.DM(zr_nodes))
+    miss = X[:, N] - xed - ca.DM(z_f)
     J = ca.sum2(L) + 0.5 * ca.dot(miss, ca.DM(S_f) @ miss)
 
     g, lbg, ubg, groups = [], [], [], {}
@@ -242,68 +442,127 @@ def solve_ocp(model: TetherModel | LinearSystem, spec: OCPSpec, *, verbose: bool
         ubg.append(np.broadcast_to(hi, (n,)).astype(float))
         groups[name] = (start, start + n, np.asarray(times, float))
 
-    add("dynamics", (Xn - X[:, 1:]) / ca.DM(Dx), 0.0, 0.0, np.repeat(np.arange(1, N + 1) * h, nx))
-    add("initial_state", (X[:, 0] - ca.DM(np.asarray(spec.x0, float))) / ca.DM(Dx), 0.0, 0.0, np.zeros(nx))
+    add("dynamics", (Xn - X[:, 1:]) / Dxd, 0.0, 0.0, np.repeat(np.arange(1, N + 1) * h, nx))
+    if colloc:
+        add("collocation", RES, 0.0, 0.0, np.repeat(stage_t, nx))
+    add("initial_state", (X[:, 0] - ca.DM(np.asarray(spec.x0, float))) / Dxd, 0.0, 0.0, np.zeros(nx))
+
+    bounds = _Bounds(nX + nU + nZ)
+    node_idx = lambda rows, cols: (np.asarray(cols)[None, :] * nx + np.asarray(rows)[:, None]).T.ravel()  # noqa: E731 (column-major)
+    eps_nodes = node_idx(eps_idx, np.arange(1, N + 1))
+    eps_node_times = np.repeat(np.arange(1, N + 1) * h, len(eps_idx))
+    eps_stage = nX + nU + node_idx(eps_idx, np.arange(N * n_in)) if colloc else None
+    eps_stage_times = np.repeat(stage_t, len(eps_idx))
     for c in spec.constraints:
         if isinstance(c, ControlBounds):
-            add(c.name, U, np.tile(np.asarray(c.u_min, float), N), np.tile(np.asarray(c.u_max, float), N), np.repeat(np.arange(N) * h, nu))
-        elif isinstance(c, TetherSlack):
-            add(c.name, X[eps_idx, 1:], 0.0, np.inf, np.repeat(np.arange(1, N + 1) * h, len(eps_idx)))
-            if c.intermediate and spec.substeps > 1:
-                sub = M[eps_idx, :]
-                times = np.array([k * h + (s + 1) * h / spec.substeps for k in range(N) for s in range(spec.substeps - 1) for _ in eps_idx])
-                add(c.name + "_intermediate", sub, 0.0, np.inf, times)
-        elif isinstance(c, TensionBounds):
-            if sigma is None:
-                raise ParameterError("`TensionBounds` needs a TetherModel (segment lengths).")
-            k_ax = model.params.tether.EA / sigma
-            add(c.name, ca.diag(ca.DM(k_ax)) @ X[eps_idx, 1:], c.t_min, c.t_max, np.repeat(np.arange(1, N + 1) * h, len(eps_idx)))
+            idx = nX + np.arange(nU)
+            bounds.add(c.name, idx, np.tile(np.asarray(c.u_min, float), N), np.tile(np.asarray(c.u_max, float), N),
+                       np.tile(ue, N), np.tile(Du, N), np.repeat(np.arange(N) * h, nu))
+        elif isinstance(c, (TetherSlack, TensionBounds)):
+            if isinstance(c, TetherSlack):
+                lo_t, hi_t, k_ax = 0.0, np.inf, np.ones(len(eps_idx))
+            else:  # tension EA eps / sigma between t_min and t_max <=> eps between t_min / k and t_max / k
+                k_ax = model.params.tether.EA / np.asarray(sigma, float)
+                lo_t, hi_t = c.t_min, c.t_max
+            lo_e, hi_e = np.tile(lo_t / k_ax, N), np.tile(hi_t / k_ax, N)
+            bounds.add(c.name, eps_nodes, lo_e, hi_e, np.tile(xe[eps_idx], N), np.tile(Dx[eps_idx], N), eps_node_times)
+            if isinstance(c, TetherSlack) and c.intermediate and n_in:
+                if colloc:
+                    lo_s, hi_s = np.tile(lo_t / k_ax, N * n_in), np.tile(hi_t / k_ax, N * n_in)
+                    bounds.add(c.name + "_intermediate", eps_stage, lo_s, hi_s, np.tile(xe[eps_idx], N * n_in),
+                               np.tile(Dx[eps_idx], N * n_in), eps_stage_times)
+                else:
+                    add(c.name + "_intermediate", M[eps_idx, :], 0.0, np.inf, eps_stage_times)
         elif isinstance(c, TerminalTarget):
-            idx = [xnames.index(s) for s in c.states]
+            idx = [xnames.index(s_) for s_ in c.states]
             add(c.name, (X[idx, N] - ca.DM(xe[idx] + z_f[idx])) / ca.DM(Dx[idx]), 0.0, 0.0, np.full(len(idx), spec.t_f))
 
-    w = ca.vertcat(ca.vec(XI), ca.vec(ETA))
+    w = ca.vertcat(ca.vec(XI), ca.vec(ETA), *([ca.vec(ZI)] if colloc else []))
     nlp = {"x": w, "f": J, "g": ca.vertcat(*g)}
     opts = {"ipopt.print_level": 5 if verbose else 0, "print_time": False, "ipopt.max_iter": spec.max_iter, "ipopt.tol": spec.tol,
-            "ipopt.sb": "yes", "error_on_fail": False}
+            "ipopt.sb": "yes", "error_on_fail": False, "expand": True,
+            # MUMPS' default pivot tolerance (1e-6) misjudges the KKT inertia of these problems (the node
+            # states carry no curvature), so Ipopt regularizes a convex QP by 1e4 and crawls: measured
+            # 100+ iterations on the linear model where 1e-4 gives the one-step QP solution
+            "ipopt.mumps_pivtol": 1e-4,
+            # Ipopt relaxes variable bounds by 1e-8 of their (scaled) size; project the answer back onto them
+            "ipopt.honor_original_bounds": "yes"}
     if spec.hessian == "limited-memory":
         opts["ipopt.hessian_approximation"] = "limited-memory"
-    elif spec.hessian != "exact":
-        raise ParameterError(f"`spec.hessian` must be 'exact' or 'limited-memory'; got {spec.hessian!r}.")
+    elif spec.hessian == "gauss-newton":  # the objective's Hessian alone (constraint curvature dropped)
+        sigma_f = ca.MX.sym("lam_f")
+        H_J = ca.triu(ca.hessian(J, w)[0])
+        if colloc:  # the index is quadratic in the variables: its Hessian is a constant, evaluate it once
+            H_J = ca.Function("H_J", [w], [H_J]).expand()(ca.DM.zeros(w.numel()))
+            H_J = ca.sparsify(H_J)
+        opts["hess_lag"] = ca.Function("nlp_hess_l", {"x": w, "lam_f": sigma_f, "hess_gamma_x_x": sigma_f * H_J},
+                                       ["x", "p", "lam_f", "lam_g"], ["hess_gamma_x_x"])
+    opts.update({f"ipopt.{k}": v for k, v in spec.ipopt_options.items()})
     solver = ca.nlpsol("ocp", "ipopt", nlp, opts)
-    if spec.warm_start is not None:
-        xw, uw = (np.asarray(a, float) for a in spec.warm_start)
-        if xw.shape != (N + 1, nx) or uw.shape != (N, nu):
-            raise ParameterError(f"`spec.warm_start` must be (x (N+1, nx), u (N, nu)) = ({(N + 1, nx)}, {(N, nu)}); got {xw.shape}, {uw.shape}.")
-    else:
-        xw, uw = np.tile(np.asarray(spec.x0, float), (N + 1, 1)), np.tile(ue, (N, 1))
-    w0 = np.concatenate([((xw - xe) / Dx).ravel(), ((uw - ue) / Du).ravel()])
+    zw = None
+    if spec.warm_start_replay:
+        xr, zr_, ok = _replay(F, stage_solver if colloc else None, np.asarray(spec.x0, float), uw, h, N, nx, n_in)
+        if ok:
+            xw, zw = xr, zr_
+    w0 = [((xw - xe) / Dx).ravel(), ((uw - ue) / Du).ravel()]
+    if colloc:
+        if zw is None:  # stage values from the warm-start nodes, linearly interpolated
+            tn = np.arange(N + 1) * h
+            zw = np.column_stack([np.interp(stage_t, tn, xw[:, i]) for i in range(nx)])
+        w0.append(((zw - xe) / Dx).ravel())
+    w0 = np.clip(np.concatenate(w0), bounds.lo, bounds.hi)
+    build_time = time.perf_counter() - t_build
     t0 = time.perf_counter()
-    sol = solver(x0=w0, lbg=np.concatenate(lbg), ubg=np.concatenate(ubg))
+    try:
+        sol = solver(x0=w0, lbx=bounds.lo, ubx=bounds.hi, lbg=np.concatenate(lbg), ubg=np.concatenate(ubg))
+    except RuntimeError as err:  # CasADi raises on evaluation errors (NaN in the model) even with error_on_fail False
+        wall = time.perf_counter() - t0
+        return OCPResult(success=False, status="Evaluation_Error", message=f"Ipopt stopped: {str(err).splitlines()[-1][:300]}",
+                         iterations=-1, solve_time=wall, t=np.arange(N + 1) * h, x=xw, u=uw, cost=float("nan"), multipliers={},
+                         activity=[], violations={}, timing={"build_s": build_time})
     wall = time.perf_counter() - t0
     stats = solver.stats()
     wv = np.array(sol["x"]).ravel()
-    x = xe + Dx * wv[: nx * (N + 1)].reshape(N + 1, nx)
-    u = ue + Du * wv[nx * (N + 1):].reshape(N, nu)
+    x = xe + Dx * wv[:nX].reshape(N + 1, nx)
+    u = ue + Du * wv[nX:nX + nU].reshape(N, nu)
     gv, lam = np.array(sol["g"]).ravel(), np.array(sol["lam_g"]).ravel()
+    lam_x = np.array(sol["lam_x"]).ravel()
     lo, hi = np.concatenate(lbg), np.concatenate(ubg)
+    lam_max = max(1.0, float(np.max(np.abs(lam), initial=0.0)), float(np.max(np.abs(lam_x), initial=0.0)))
     multipliers, activity, violations = {}, [], {}
     for name, (a, b, times) in groups.items():
         viol = np.maximum(lo[a:b] - gv[a:b], 0) + np.maximum(gv[a:b] - hi[a:b], 0)
         violations[name] = float(np.max(viol)) if b > a else 0.0
         multipliers[name] = lam[a:b]
-        if name in ("dynamics", "initial_state"):
+        if name in ("dynamics", "collocation", "initial_state"):
             continue
         span = np.where(np.isfinite(hi[a:b] - lo[a:b]), hi[a:b] - lo[a:b], np.maximum(1.0, np.abs(gv[a:b])))
-        act = (np.abs(lam[a:b]) > 1e-8 * max(1.0, float(np.max(np.abs(lam))))) | (
+        act = (np.abs(lam[a:b]) > 1e-8 * lam_max) | (
             (np.minimum(np.abs(gv[a:b] - lo[a:b]), np.abs(gv[a:b] - hi[a:b])) <= 1e-6 * np.maximum(span, 1e-12)))
         activity.append({"name": name, "n_active": int(act.sum()), "n_total": int(b - a),
                          "active_times_s": sorted({round(float(t_), 3) for t_ in times[act]}),
                          "multiplier_sum": float(np.sum(np.abs(lam[a:b]))), "max_violation": violations[name]})
+    for name, (idx, blo, bhi, off, scl, times) in bounds.items.items():
+        val = off + scl * wv[idx]  # physical value of the bounded variable
+        viol = np.maximum(blo - val, 0) + np.maximum(val - bhi, 0)
+        violations[name] = float(np.max(viol)) if idx.size else 0.0
+        # a bound's multiplier belongs to this constraint where its own bound is the one in force (lam < 0: lower, > 0: upper)
+        lam_i = lam_x[idx]
+        own_lo = np.isclose((blo - off) / scl, bounds.lo[idx], rtol=1e-12, atol=0.0)
+        own_hi = np.isclose((bhi - off) / scl, bounds.hi[idx], rtol=1e-12, atol=0.0)
+        own = np.where(lam_i < 0, own_lo, np.where(lam_i > 0, own_hi, own_lo | own_hi))
+        lam_phys = np.where(own, lam_i, 0.0) / scl  # cost per unit of the constraint (SI)
+        multipliers[name] = lam_phys
+        span = np.where(np.isfinite(bhi - blo), bhi - blo, np.maximum(1.0, np.abs(val)))
+        near = np.minimum(np.abs(val - blo), np.abs(val - bhi)) <= 1e-6 * np.maximum(span, 1e-12)
+        act = own & ((np.abs(lam_i) > 1e-8 * lam_max) | near)
+        activity.append({"name": name, "n_active": int(act.sum()), "n_total": int(idx.size),
+                         "active_times_s": sorted({round(float(t_), 3) for t_ in times[act]}),
+                         "multiplier_sum": float(np.sum(np.abs(lam_phys))), "max_violation": violations[name]})
     status = str(stats.get("return_status", "unknown"))
     success = bool(stats.get("success", False))
     # name the worst-violated user constraint (relative to its scale); the dynamics are reported only if nothing else is violated
-    named = {k: v for k, v in violations.items() if k not in ("dynamics", "initial_state")}
+    named = {k: v for k, v in violations.items() if k not in ("dynamics", "collocation", "initial_state")}
     worst = max(((v, k) for k, v in named.items() if v > 0), default=None) or max(((v, k) for k, v in violations.items()), default=(0.0, ""))
     message = status if success else f"{status}; worst-violated constraint: {worst[1]} (violation {worst[0]:.3g})"
     if not success and diagnose and spec.constraints and status in ("Infeasible_Problem_Detected", "Restoration_Failed"):
@@ -319,6 +578,7 @@ def solve_ocp(model: TetherModel | LinearSystem, spec: OCPSpec, *, verbose: bool
             violations = {**violations, **{f"conflict:{name}": max(worst[0], 1.0) for name in culprits}}
     timing = {k: float(stats[k]) for k in ("t_wall_total", "t_wall_nlp_f", "t_wall_nlp_g", "t_wall_nlp_grad_f", "t_wall_nlp_jac_g",
                                            "t_wall_nlp_hess_l") if k in stats}
+    timing["build_s"] = build_time
     return OCPResult(success=success, status=status, message=message, iterations=int(stats.get("iter_count", -1)), solve_time=wall,
                      t=np.arange(N + 1) * h, x=x, u=u, cost=float(sol["f"]), multipliers=multipliers, activity=activity,
                      violations=violations, timing=timing)
