@@ -1,16 +1,24 @@
 """Benchmark: the multiple-shooting OCP (Ipopt) for maneuver 1 with both constraints, N = 50, 100, 200.
 
 Faithful preset, aerodynamic control, +-10 deg deflection bounds and eps >= 0 at the nodes, warm
-started from the terminal-LQ closed loop. Prints Ipopt's wall time, iterations and the split between
-function evaluations (objective, constraints and their derivatives) and the solver itself.
-Target (issue 6): N = 100 in <= 2 s. Run: python bench/ocp.py [--quick]
+started from the terminal-LQ closed loop (states as simulated, controls sampled at the nodes). The
+OCP's integrator is the default lifted Gauss-Legendre collocation (3 points) with steps of about
+20 s (`--step`), exact Hessian. Prints the NLP build time (CasADi expansion and derivative
+generation, paid once per problem structure), Ipopt's wall time, iterations and the split between
+function evaluations (objective, constraints and their derivatives) and the solver itself (mostly
+MUMPS factorizations), and the same problem with `--hessian gauss-newton` as a second row when asked.
+Target (issue 6): N = 100 in <= 2 s of Ipopt wall time.
+Run: python bench/ocp.py [--quick] [--step S] [--hessian exact|gauss-newton] [--rk4]
 """
 
 from __future__ import annotations
 
-import sys
+import argparse
+import os
 
-import numpy as np
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # MUMPS' BLAS calls are tiny; a second thread only spins
+
+import numpy as np  # noqa: E402
 
 from tether_ocp import TimeVaryingFeedback, bryson, build_model, find_equilibrium, finite_horizon_lq, linearize, paper_1994, simulate
 from tether_ocp.ocp import ControlBounds, OCPSpec, TetherSlack, solve_ocp
@@ -20,6 +28,12 @@ TERMINAL = TERMINAL_LIMITS
 
 
 def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--quick", action="store_true", help="N = 50 only")
+    ap.add_argument("--step", type=float, default=20.0, help="integration step, s (default 20)")
+    ap.add_argument("--hessian", default="exact", choices=("exact", "gauss-newton", "limited-memory"))
+    ap.add_argument("--rk4", action="store_true", help="RK4 shooting (the previous integrator) instead of collocation")
+    args = ap.parse_args()
     m = build_model(paper_1994(), 1, "aero")
     eq = find_equilibrium(m)
     lin = linearize(m, eq)
@@ -30,20 +44,24 @@ def main() -> None:
     t_f = 2000.0
     lq = finite_horizon_lq(lin.A, lin.B, 1e-3 * Qb, R, S_f=S_f, z_f=z_f, t_f=t_f, grid_step=5.0)
     bound = np.radians(10.0)
-    print("| N | RK4 substeps | success | status | iterations | Ipopt wall | function evaluations | solver (rest) |")
-    print("|---|---|---|---|---|---|---|---|")
+    integ = "rk4" if args.rk4 else "collocation"
+    print(f"integrator {integ}, step ~{args.step:g} s, Hessian {args.hessian}")
+    print("| N | steps per interval | success | status | iterations | build | Ipopt wall | function evaluations | solver (rest) |")
+    print("|---|---|---|---|---|---|---|---|---|")
     results = {}
-    for N in ((50,) if "--quick" in sys.argv else (50, 100, 200)):
+    for N in ((50,) if args.quick else (50, 100, 200)):
         nodes = np.linspace(0.0, t_f, N + 1)
         warm = simulate(m, eq.x, t_f, TimeVaryingFeedback(lq.t, lq.K_grid, lq.k_grid, eq.x, eq.u), t_eval=nodes)
-        sub = max(1, int(round(t_f / N / 2.0)))  # RK4 step of 2 s
+        sub = max(1, int(round(t_f / N / args.step)))
         spec = OCPSpec(t_f=t_f, N=N, x0=eq.x, x_eq=eq.x, u_eq=eq.u, Q=1e-3 * Qb, R=R, S_f=S_f, z_f=z_f, substeps=sub,
                        constraints=(ControlBounds(-np.full(3, bound), np.full(3, bound)), TetherSlack()),
-                       state_scale=max_state_vector(m, eq.x), control_scale=max_control_vector(m), warm_start=(warm.x, warm.u_applied[:-1]))
+                       state_scale=max_state_vector(m, eq.x), control_scale=max_control_vector(m), warm_start=(warm.x, warm.u_applied[:-1]),
+                       integrator=integ, hessian=args.hessian)
         r = solve_ocp(m, spec)
         fe = sum(v for k, v in r.timing.items() if k.startswith("t_wall_nlp"))
         results[N] = r.solve_time
-        print(f"| {N} | {sub} | {r.success} | {r.status} | {r.iterations} | {r.solve_time:.2f} s | {fe:.2f} s | {r.solve_time - fe:.2f} s |", flush=True)
+        print(f"| {N} | {sub} | {r.success} | {r.status} | {r.iterations} | {r.timing.get('build_s', float('nan')):.1f} s | "
+              f"{r.solve_time:.2f} s | {fe:.2f} s | {r.solve_time - fe:.2f} s |", flush=True)
     if 100 in results:
         print(f"\ntarget N = 100 in <= 2 s: {results[100]:.1f} s -> {'PASS' if results[100] <= 2.0 else 'FAIL'}")
 

@@ -30,15 +30,18 @@ from tether_ocp.weights import TERMINAL_LIMITS, StateLimits, max_control_vector,
 
 NAME = "constraint_ablation"
 TERMINAL = TERMINAL_LIMITS
-#: maneuver -> (state changes, duration s, controls it applies to)
+#: maneuver -> (state changes, duration s, the control sets flown)
 MANEUVERS = {
-    "maneuver_1": ({"theta_1": np.radians(1.0), "phi_1": np.radians(1.0)}, 2000.0, ("aero", "thrust")),
-    "maneuver_2": ({"theta_1": np.radians(2.0), "phi_1": np.radians(2.0)}, 3000.0, ("aero", "thrust")),
-    "fast_2deg": ({"theta_1": np.radians(2.0), "phi_1": np.radians(2.0)}, 1000.0, ("aero", "thrust")),
-    "radial_reel_in": ({"eps_1": -1800.0}, 400.0, ("thrust",)),
+    "maneuver_1": ({"theta_1": np.radians(1.0), "phi_1": np.radians(1.0)}, 2000.0, ("aero_10deg", "aero_20deg", "thrust_20N")),
+    "maneuver_2": ({"theta_1": np.radians(2.0), "phi_1": np.radians(2.0)}, 3000.0, ("aero_10deg", "aero_20deg", "thrust_20N")),
+    "fast_2deg": ({"theta_1": np.radians(2.0), "phi_1": np.radians(2.0)}, 1000.0, ("aero_10deg", "aero_20deg", "thrust_20N")),
+    # 1.8 km up the tether in 400 s: 63 m more than the equilibrium stretch, so the linear law goes slack.
+    # It needs ~170 N radial thrust, hence its own 200 N limit (a 20 N thruster cannot fly it at all)
+    "radial_reel_in": ({"eps_1": -1800.0}, 400.0, ("thrust_200N",)),
 }
 CONTROLS = {"aero_10deg": ("aero", np.radians([10.0] * 3)), "aero_20deg": ("aero", np.radians([20.0] * 3)),
-            "thrust_20N": ("thrust", np.array([20.0, 20.0, 20.0, 1.0, 1.0, 1.0]))}
+            "thrust_20N": ("thrust", np.array([20.0, 20.0, 20.0, 1.0, 1.0, 1.0])),
+            "thrust_200N": ("thrust", np.array([200.0, 200.0, 200.0, 1.0, 1.0, 1.0]))}
 CONTROLLERS = ("LQ ideal", "LQ saturated", "OCP unconstrained", "OCP limits", "OCP slack", "OCP limits+slack", "MPC limits+slack")
 
 
@@ -47,14 +50,59 @@ class Config:
     maneuvers: tuple[str, ...] = tuple(MANEUVERS)
     controls: tuple[str, ...] = tuple(CONTROLS)
     controllers: tuple[str, ...] = CONTROLLERS
-    N: int = 40  # OCP intervals
-    substeps_per_interval_s: float = 2.5  # RK4 step of the OCP, s
-    mpc_dt: float = 20.0
-    mpc_horizon: int = 20
+    N: int = 100  # OCP intervals (piecewise-constant controls)
+    collocation_step_s: float = 20.0  # Gauss-Legendre collocation step of the OCP (3 points), s
+    ocp_max_iter: int = 150
+    mpc_dt: float = 20.0  # MPC sample time, s (the horizon shrinks to the end of the maneuver)
     dt_output: float = 5.0
 
 
-QUICK = Config(maneuvers=("radial_reel_in",), controls=("thrust_20N",), controllers=("LQ ideal", "OCP limits+slack", "MPC limits+slack"), N=20)
+QUICK = Config(maneuvers=("radial_reel_in",), controls=("thrust_200N",), controllers=("LQ ideal", "OCP limits+slack", "MPC limits+slack"), N=20)
+
+
+#: OSQP settings of the maneuver MPC. The terminal weight S_f (1/(0.01 deg)^2-type) makes these QPs badly scaled:
+#: at LinearMPC's default eps 3e-5 the first moves are inaccurate enough that even on the nominal linear plant the
+#: closed loop ends at half the target angle; tight tolerances with polishing follow the plan
+MPC_ACCURACY = dict(eps_abs=1e-9, eps_rel=1e-9, polish=True, max_iter=200000)
+
+
+class ShrinkingHorizonMPC:
+    """Linear MPC (OSQP) on the terminal index of Eq. 20: at sample k the horizon is the rest of the maneuver.
+
+    Stage cost on deviations from the equilibrium (z_r = 0, the sampled Q and R of the terminal LQ), terminal
+    cost S_f on the miss at t_f, deflection/thrust bounds and eps >= 0 on every predicted state. A receding
+    horizon that tracks a path to the target fails here: holding a displaced tether needs a steady force that
+    aerodynamic control cannot produce (the maneuvers study), so the MPC must, like the terminal LQ, aim at t_f
+    and let the tether swing. LinearMPC fixes its horizon at construction, so one is built per horizon length
+    (setup time reported separately).
+    """
+
+    def __init__(self, lin, Q, R, S_f, z_f, eq, t_f, dt, limits, x_min):
+        self.sample_time, self.t_f, self.eq, self.z_f = dt, t_f, eq, z_f
+        self.n_steps = int(round(t_f / dt))
+        self.Qd, self.Rd, self.Nd = discretize_cost(lin.A, lin.B, Q + 1e-9 * np.eye(lin.A.shape[0]), R, dt)
+        self.args = dict(dt=dt, x_eq=eq.x, u_eq=eq.u, u_min=limits.u_min, u_max=limits.u_max, x_min=x_min, terminal=S_f, **MPC_ACCURACY)
+        self.lin, self.steps, self.setup_time = lin, [], 0.0
+
+    def __call__(self, t, x):
+        k = min(int(round(t / self.sample_time)), self.n_steps - 1)
+        H = self.n_steps - k
+        t0 = time.perf_counter()
+        mpc = LinearMPC(self.lin.A, self.lin.B, self.Qd, self.Rd, N=self.Nd, horizon=H, **self.args)
+        self.setup_time += time.perf_counter() - t0
+        x_ref = np.tile(self.eq.x, (H + 1, 1))
+        x_ref[-1] += self.z_f
+        st = mpc.step(np.asarray(x, float), x_ref)
+        self.steps.append(st)
+        return st.u
+
+    def active(self, st):
+        names = []
+        if np.any(np.isclose(st.u, self.args["u_min"]) | np.isclose(st.u, self.args["u_max"])):
+            names.append("control_bounds")
+        if st.success and np.any(st.predicted_x[:, np.isfinite(self.args["x_min"])] <= 1e-6):
+            names.append("slack")
+        return names
 
 
 def setup(maneuver, control_key):
@@ -132,32 +180,27 @@ def run_case(maneuver, control_key, controller, cfg):
         warm = simulate(model, eq.x, t_f, TimeVaryingFeedback(lq.t, lq.K_grid, lq.k_grid, eq.x, eq.u, limits=limits if cons else None),
                         t_eval=nodes)
         ws = (warm.x, warm.u_applied[:-1]) if warm.success else None
-        sub = max(1, int(round(t_f / cfg.N / cfg.substeps_per_interval_s)))
+        sub = max(1, int(round(t_f / cfg.N / cfg.collocation_step_s)))
         spec = OCPSpec(t_f=t_f, N=cfg.N, x0=eq.x, x_eq=eq.x, u_eq=eq.u, Q=Q, R=R, S_f=S_f, z_f=z_f, constraints=tuple(cons), substeps=sub,
-                       state_scale=max_state_vector(model, eq.x), control_scale=max_control_vector(model), warm_start=ws, max_iter=300)
+                       state_scale=max_state_vector(model, eq.x), control_scale=max_control_vector(model), warm_start=ws,
+                       max_iter=cfg.ocp_max_iter)
         res = solve_ocp(model, spec)
         solver = {"success": res.success, "status": res.status, "message": res.message, "solve_time_s": res.solve_time,
                   "iterations": res.iterations, "predicted_cost": res.cost, "activity": res.activity}
         rec["active_constraints"] = [a["name"] for a in res.activity if a["n_active"] > 0]
         if res.success:
             traj = replay(model, eq, res.t, res.x, res.u, K_hold, limits if "limits" in controller else None, t_f)
-    else:  # linear MPC with both constraints, tracking the smoothstep path to the target
-        Qd, Rd, Nd = discretize_cost(lin.A, lin.B, Q + 1e-9 * np.eye(model.nx), R, cfg.mpc_dt)
+    else:  # shrinking-horizon linear MPC with both constraints on the index of Eq. 20 (see ShrinkingHorizonMPC)
         x_min = np.full(model.nx, -np.inf)
         x_min[model.idx_eps_all] = 0.0
-
-        def reference(t):
-            tau = np.clip((t + cfg.mpc_dt * np.arange(cfg.mpc_horizon + 1)) / t_f, 0.0, 1.0)
-            return eq.x + np.outer(tau * tau * (3 - 2 * tau), z_f), None
-
-        mpc = LinearMPC(lin.A, lin.B, Qd, Rd, N=Nd, dt=cfg.mpc_dt, horizon=cfg.mpc_horizon, x_eq=eq.x, u_eq=eq.u, u_min=limits.u_min,
-                        u_max=limits.u_max, x_min=x_min, terminal=S_f, reference=reference)
+        mpc = ShrinkingHorizonMPC(lin, Q, R, S_f, z_f, eq, t_f, cfg.mpc_dt, limits, x_min)
         traj = simulate(model, eq.x, t_f, mpc, dt_output=min(cfg.dt_output, t_f / 100), limits=limits)
-        steps = mpc.history
-        solver = {"success": bool(all(s.success for s in steps)), "status": ",".join(sorted({s.status for s in steps})),
+        steps = mpc.steps
+        solver = {"success": bool(steps and all(s.success for s in steps)), "status": ",".join(sorted({s.status for s in steps})),
                   "message": f"{sum(not s.success for s in steps)} of {len(steps)} steps not solved",
-                  "solve_time_s": float(sum(s.solve_time for s in steps)), "median_step_s": float(np.median([s.solve_time for s in steps]))}
-        rec["active_constraints"] = ["control_bounds", "slack"]
+                  "solve_time_s": float(sum(s.solve_time for s in steps)), "median_step_s": float(np.median([s.solve_time for s in steps])),
+                  "setup_time_s": mpc.setup_time}
+        rec["active_constraints"] = sorted({name for s in steps for name in mpc.active(s)})
     rec["solver"] = solver
     rec["wall_time_s"] = time.perf_counter() - t0
     rec["simulation_success"] = bool(traj is not None and traj.success)
@@ -169,7 +212,7 @@ def run_case(maneuver, control_key, controller, cfg):
 
 def run(cfg: Config = Config(), progress: Progress | None = None):
     started = time.perf_counter()
-    combos = [(mv, ck, ct) for mv in cfg.maneuvers for ck in cfg.controls if CONTROLS[ck][0] in MANEUVERS[mv][2] for ct in cfg.controllers]
+    combos = [(mv, ck, ct) for mv in cfg.maneuvers for ck in cfg.controls if ck in MANEUVERS[mv][2] for ct in cfg.controllers]
     prog = progress or Progress(NAME, len(combos))
     cases, trajs = [], {}
     for mv, ck, ct in combos:

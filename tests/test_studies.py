@@ -106,3 +106,25 @@ def test_study_maneuvers(results):
             assert {"theta_1", "phi_1"} <= set(r["miss_at_t_f_deg"]) and "reproduced" in r["forward_then_rearward"]
             assert r["peak_control"] and r["peak_attitude_deg"] and np.isfinite(r["cost_nonlinear"])
     assert (out / "table.md").exists() and (out / "maneuver_1.png").stat().st_size > 10_000
+
+
+def test_study_constraint_ablation(results):
+    # the quick configuration: the radial reel-in by thrust (the slack case), the unconstrained law against the
+    # OCP and the MPC with both constraints
+    mod = load("constraint_ablation")
+    mod.main(mod.QUICK)
+    out = results / "constraint_ablation"
+    s = json.loads((out / "summary.json").read_text())
+    cases = {c["controller"]: c for c in s["cases"]}
+    assert set(cases) == set(mod.QUICK.controllers)
+    for c in s["cases"]:
+        assert {"controller", "maneuver", "control", "control_kind", "limits", "active_constraints", "solver", "success"} <= set(c)
+        assert {"success", "status", "message", "solve_time_s"} <= set(c["solver"])
+    # the linear law flies the reel-in with a slack tether; the constrained OCP keeps it taut on the nonlinear model
+    lq, ocp = cases["LQ ideal"], cases["OCP limits+slack"]
+    assert lq["metrics"]["min_eps_m"] < 0 and lq["metrics"]["slack_violation_m_s"] > 0
+    assert ocp["success"], ocp["solver"]["message"]
+    assert ocp["metrics"]["min_eps_m"] > -1.0 and ocp["metrics"]["slack_violation_m_s"] < 0.05 * lq["metrics"]["slack_violation_m_s"]
+    assert "slack" in " ".join(ocp["active_constraints"])
+    assert max(ocp["metrics"]["max_abs_u"].values()) <= 200.0 * (1 + 1e-6)
+    assert (out / "table.md").exists() and (out / "cost_and_miss.png").stat().st_size > 10_000
