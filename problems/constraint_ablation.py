@@ -2,13 +2,20 @@
 
 Question: the paper states two constraints and then sets them aside: a tether cannot push
 (eps_j >= 0) and control surfaces and thrusters have limits. On the nonlinear model, how do the
-unconstrained terminal LQ law (ideal actuators, and with realistic saturation), the multiple-shooting
-OCP (Ipopt) without constraints, with deflection/thrust limits, with the slack constraint, with
-both, and a linear MPC (OSQP) with both compare? Maneuvers: the paper's two and aggressive ones
-(a fast 2 deg move in 1000 s that makes the deflection limits bite; a fast radial move 1.8 km up
-the tether in 400 s that the linear law flies with a slack tether); aerodynamic control at 10 and
-20 deg limits and reaction control at a 20 N / 1 N m limit. Every metric is measured on the
-nonlinear closed loop: the OCP's open-loop solution is replayed with an LQR correcting around it.
+unconstrained terminal LQ law (ideal actuators, and with realistic saturation in the simulation), the
+multiple-shooting OCP (Ipopt) without constraints, with deflection/thrust limits, with the slack
+constraint, with both, and a shrinking-horizon linear MPC (OSQP) with both compare?
+
+Setup: faithful Table 1 preset, n = 1, the index of Eq. 20 with the maneuvers study's weights (1e-3 x
+Bryson Q, Bryson R, S_f from the terminal sizes of weights.TERMINAL_LIMITS: 0.01 deg, 5 m, 1 deg). The paper's two
+maneuvers (+1 deg in 2000 s, +2 deg in 3000 s in theta_1 and phi_1), a fast one (+2 deg in 1000 s) that makes the
+deflection limits bite, and a radial reel-in 1.8 km up the tether in 400 s (63 m more than the
+equilibrium stretch, so the linear law, whose tether can push, flies it slack; R / 100 and a 200 N
+thruster since it needs ~170 N). Controls: aerodynamic at 10 and 20 deg limits, reaction at 20 N /
+1 N m. The OCP uses N = 100 intervals and 20 s collocation steps, warm-started from the terminal-LQ
+closed loop (saturated when the OCP has limits); its open-loop solution is replayed on the nonlinear
+model with an LQR correcting around it (u = u_ocp - K (x - x_ocp), saturated when limited). The MPC
+re-solves the remaining maneuver every 20 s. Every metric is measured on the nonlinear closed loop.
 Writes ``results/constraint_ablation/`` (summary.json with a ``cases`` list, table.md, figures).
 """
 
@@ -257,6 +264,12 @@ def figures(s, trajs, cfg):
             i = model_names.index(state)
             panels.append(Panel([Curve(tr.t, fn(tr.x[:, i]), ct, "--" if ct.startswith("LQ") else "-") for (a, b, ct), tr in trajs.items()
                                  if (a, b) == (mv, ck)], label, state))
+        if main == "eps_1":  # the radial move has no phi_1 motion: show the end of the reel-in, where the tether goes slack
+            i = model_names.index("eps_1")
+            t_f = MANEUVERS[mv][1]
+            panels[1] = Panel([Curve(tr.t[tr.t >= 0.8 * t_f], tr.x[tr.t >= 0.8 * t_f, i], ct, "--" if ct.startswith("LQ") else "-")
+                               for (a, b, ct), tr in trajs.items() if (a, b) == (mv, ck)],
+                              "eps_1 (m)", "eps_1 in the last 20 % (below 0 = slack tether)")
         conv = deg if CONTROLS[ck][0] == "aero" else (lambda v: v)
         panels.append(Panel([Curve(tr.t, conv(tr.u_applied[:, 0 if CONTROLS[ck][0] == "aero" else (2 if mv == "radial_reel_in" else 0)]), ct)
                              for (a, b, ct), tr in trajs.items() if (a, b) == (mv, ck)],
