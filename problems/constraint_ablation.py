@@ -31,9 +31,9 @@ from tether_ocp import (ActuatorLimits, TimeVaryingFeedback, bryson, build_model
                         paper_1994, simulate)
 from tether_ocp.mpc import LinearMPC, discretize_cost
 from tether_ocp.ocp import ControlBounds, OCPSpec, TetherSlack, solve_ocp
-from tether_ocp.plotting import Curve, Panel, bar_chart, time_histories
+from tether_ocp.plotting import BarPanel, Curve, Panel, bar_grid, time_histories
 from tether_ocp.studies import Progress, provenance, write_results
-from tether_ocp.weights import TERMINAL_LIMITS, StateLimits, max_control_vector, max_state_vector
+from tether_ocp.weights import TERMINAL_LIMITS, max_control_vector, max_state_vector
 
 NAME = "constraint_ablation"
 TERMINAL = TERMINAL_LIMITS
@@ -170,7 +170,6 @@ def run_case(maneuver, control_key, controller, cfg):
            "limits": dict(zip(model.input_names, limits.u_max)), "t_f_s": t_f, "active_constraints": []}
     t0 = time.perf_counter()
     lq = finite_horizon_lq(lin.A, lin.B, Q, R, S_f=S_f, z_f=z_f, t_f=t_f, grid_step=t_f / 400)
-    lq_law = TimeVaryingFeedback(lq.t, lq.K_grid, lq.k_grid, eq.x, eq.u)
     traj, solver = None, {"success": True, "status": "n/a", "message": "", "solve_time_s": 0.0}
     if controller in ("LQ ideal", "LQ saturated"):
         lim = limits if controller == "LQ saturated" else None
@@ -277,13 +276,27 @@ def figures(s, trajs, cfg):
         panels.append(Panel([Curve(tr.t, tr.outputs["tensions"][:, 0], ct) for (a, b, ct), tr in trajs.items() if (a, b) == (mv, ck)],
                             "tension (N)", "tether tension (zero = slack)"))
         yield f"{mv}_{ck}.png", time_histories(panels, f"{mv}, {ck}: key controllers on the nonlinear model", xlabel="time (s)", ncols=2, width=12)
-    ok = [c for c in s["cases"] if c.get("metrics")]
-    if ok:
-        cats = [f"{c['maneuver'][:10]} {c['control'][:6]} {c['controller']}" for c in ok]
-        yield "cost_and_miss.png", bar_chart(cats, {"cost (index of Eq. 16)": [c["metrics"]["cost"] for c in ok],
-                                                    "miss (deg or m)": [max(abs(np.degrees(v)) if k != "eps_1" else abs(v) for k, v in
-                                                                            c["metrics"]["final_miss"].items()) for c in ok]},
-                                             "value (log scale)", "Cost and final miss per case", log=True)
+    yield "cost_and_miss.png", cost_and_miss_figure(s)
+
+
+def case_miss(c) -> float:
+    """The largest final miss of a case over its target states: deg for angles, m for the stretch."""
+    return max(abs(np.degrees(v)) if k != "eps_1" else abs(v) for k, v in c["metrics"]["final_miss"].items())
+
+
+def cost_and_miss_figure(s):
+    """Per maneuver and control set: the nonlinear closed-loop cost and final miss of each controller (log scales)."""
+    groups = sorted({(c["maneuver"], c["control"]) for c in s["cases"]}, key=lambda g: (list(MANEUVERS).index(g[0]), g[1]))
+    panels = []
+    for mv, ck in groups:
+        cs = [c for c in s["cases"] if (c["maneuver"], c["control"]) == (mv, ck)]
+        names = [c["controller"] for c in cs]
+        unit = "m" if mv == "radial_reel_in" else "deg"
+        panels.append(BarPanel(names, [c["metrics"]["cost"] if c.get("metrics") else np.nan for c in cs], "cost (Eq. 20 index)",
+                               f"{mv}, {ck}: cost", log=True))
+        panels.append(BarPanel(names, [case_miss(c) if c.get("metrics") else np.nan for c in cs], f"final miss ({unit})",
+                               f"{mv}, {ck}: miss", log=True))
+    return bar_grid(panels, "Constraint ablation: cost and final miss per case, nonlinear closed loop (no bar = failed)", ncols=4)
 
 
 def main(cfg: Config = Config()) -> None:

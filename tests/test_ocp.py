@@ -198,7 +198,6 @@ def test_tension_bounds_hold_and_are_reported():
     # nonlinear model (TensionBounds needs the segment lengths): a 1 km reel-in by thrust in 400 s drops the
     # tension below 60 % of its equilibrium value unless bounded
     m, eq = model_and_equilibrium(1, "thrust")
-    lin = linearize(m, eq)
     Qb, R = bryson(max_state_vector(m, eq.x), max_control_vector(m))
     z_f = np.zeros(m.nx)
     z_f[m.idx_eps(1)] = -1000.0

@@ -377,7 +377,7 @@ def solve_ocp(model: TetherModel | LinearSystem, spec: OCPSpec, *, verbose: bool
     """
     f, nx, nu, xnames, unames = _dynamics(model)
     _validate(spec, nx, nu)
-    N, h, S = spec.N, spec.t_f / spec.N, spec.substeps
+    N, h = spec.N, spec.t_f / spec.N
     xe, ue = np.asarray(spec.x_eq, float), np.asarray(spec.u_eq, float)
     Dx = np.ones(nx) if spec.state_scale is None else np.asarray(spec.state_scale, float)
     Du = np.ones(nu) if spec.control_scale is None else np.asarray(spec.control_scale, float)

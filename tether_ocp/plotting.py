@@ -17,7 +17,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-__all__ = ["Curve", "Panel", "Axes", "time_histories", "xy_figure", "eigenvalue_map", "png_bytes", "bar_chart"]
+__all__ = ["Curve", "Panel", "Axes", "time_histories", "xy_figure", "eigenvalue_map", "png_bytes", "bar_chart", "BarPanel", "bar_grid"]
 
 COLORS = ("C0", "C3", "C2", "C1", "C4", "C5", "C6", "C7")
 
@@ -113,6 +113,43 @@ def bar_chart(categories: Sequence[str], series: dict[str, Sequence[float]], yla
     ax.grid(alpha=0.3, axis="y")
     if len(series) > 1:
         ax.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+@dataclass(frozen=True)
+class BarPanel:
+    """One axes of bars: a value per category (NaN = no value; `missing` is written in its place)."""
+
+    categories: Sequence[str]
+    values: Sequence[float]
+    ylabel: str
+    title: str = ""
+    log: bool = False
+    missing: str = "failed"
+
+
+def bar_grid(panels: Sequence[BarPanel], title: str, ncols: int = 4, panel_size: tuple[float, float] = (4.2, 3.2)) -> plt.Figure:
+    """Small multiples of bar charts (one panel per case group), for many cases that one axis cannot hold."""
+    nrows = -(-len(panels) // ncols)
+    fig, axes = plt.subplots(nrows, ncols, figsize=(panel_size[0] * ncols, panel_size[1] * nrows + 0.6), squeeze=False)
+    for ax, p in zip(axes.flat, panels):
+        vals = np.asarray(p.values, dtype=float)
+        x = np.arange(len(p.categories))
+        ok = np.isfinite(vals) & ((vals > 0) if p.log else True)
+        ax.bar(x[ok], vals[ok], 0.7, color=[COLORS[i % len(COLORS)] for i in x[ok]])
+        if p.log:
+            ax.set_yscale("log")
+        lo = ax.get_ylim()[0]
+        for i in x[~ok]:
+            ax.text(i, lo, p.missing, rotation=90, ha="center", va="bottom", fontsize=7, color="0.4")
+        ax.set_xticks(x, p.categories, rotation=40, ha="right", fontsize=7)
+        ax.set_ylabel(p.ylabel, fontsize=8)
+        ax.set_title(p.title, fontsize=9)
+        ax.grid(alpha=0.3, axis="y")
+    for ax in list(axes.flat)[len(panels):]:
+        ax.set_visible(False)
+    fig.suptitle(title, fontsize=12)
     fig.tight_layout()
     return fig
 
