@@ -146,7 +146,7 @@ class OCPResult:
     multipliers : dict name -> array of the constraint's multipliers.
     activity : list of dict (name, n_active, active_times_s, multiplier_sum, max_violation).
     violations : dict name -> max violation (constraint units).
-    timing : dict with Ipopt's split between function evaluations and the solver.
+    timing : dict with Ipopt's split between function evaluations and the solver (t_wall_*, s) and build_s, the NLP construction time.
     """
 
     success: bool
