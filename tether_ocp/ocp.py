@@ -530,35 +530,31 @@ def solve_ocp(model: TetherModel | LinearSystem, spec: OCPSpec, *, verbose: bool
     lo, hi = np.concatenate(lbg), np.concatenate(ubg)
     lam_max = max(1.0, float(np.max(np.abs(lam), initial=0.0)), float(np.max(np.abs(lam_x), initial=0.0)))
     multipliers, activity, violations = {}, [], {}
-    for name, (a, b, times) in groups.items():
-        viol = np.maximum(lo[a:b] - gv[a:b], 0) + np.maximum(gv[a:b] - hi[a:b], 0)
-        violations[name] = float(np.max(viol)) if b > a else 0.0
-        multipliers[name] = lam[a:b]
-        if name in ("dynamics", "collocation", "initial_state"):
-            continue
-        span = np.where(np.isfinite(hi[a:b] - lo[a:b]), hi[a:b] - lo[a:b], np.maximum(1.0, np.abs(gv[a:b])))
-        act = (np.abs(lam[a:b]) > 1e-8 * lam_max) | (
-            (np.minimum(np.abs(gv[a:b] - lo[a:b]), np.abs(gv[a:b] - hi[a:b])) <= 1e-6 * np.maximum(span, 1e-12)))
-        activity.append({"name": name, "n_active": int(act.sum()), "n_total": int(b - a),
-                         "active_times_s": sorted({round(float(t_), 3) for t_ in times[act]}),
-                         "multiplier_sum": float(np.sum(np.abs(lam[a:b]))), "max_violation": violations[name]})
-    for name, (idx, blo, bhi, off, scl, times) in bounds.items.items():
-        val = off + scl * wv[idx]  # physical value of the bounded variable
+
+    def report(name, val, blo, bhi, lam_test, mult, times, own=True):
+        """Record the constraint's worst violation, multipliers and, for a user constraint, its activity."""
         viol = np.maximum(blo - val, 0) + np.maximum(val - bhi, 0)
-        violations[name] = float(np.max(viol)) if idx.size else 0.0
+        violations[name] = float(np.max(viol)) if val.size else 0.0
+        multipliers[name] = mult
+        if name in ("dynamics", "collocation", "initial_state"):
+            return
+        span = np.where(np.isfinite(bhi - blo), bhi - blo, np.maximum(1.0, np.abs(val)))
+        near = np.minimum(np.abs(val - blo), np.abs(val - bhi)) <= 1e-6 * np.maximum(span, 1e-12)
+        act = own & ((np.abs(lam_test) > 1e-8 * lam_max) | near)
+        activity.append({"name": name, "n_active": int(act.sum()), "n_total": int(val.size),
+                         "active_times_s": sorted({round(float(t_), 3) for t_ in times[act]}),
+                         "multiplier_sum": float(np.sum(np.abs(mult))), "max_violation": violations[name]})
+
+    for name, (a, b, times) in groups.items():
+        report(name, gv[a:b], lo[a:b], hi[a:b], lam[a:b], lam[a:b], times)
+    for name, (idx, blo, bhi, off, scl, times) in bounds.items.items():
         # a bound's multiplier belongs to this constraint where its own bound is the one in force (lam < 0: lower, > 0: upper)
         lam_i = lam_x[idx]
         own_lo = np.isclose((blo - off) / scl, bounds.lo[idx], rtol=1e-12, atol=0.0)
         own_hi = np.isclose((bhi - off) / scl, bounds.hi[idx], rtol=1e-12, atol=0.0)
         own = np.where(lam_i < 0, own_lo, np.where(lam_i > 0, own_hi, own_lo | own_hi))
-        lam_phys = np.where(own, lam_i, 0.0) / scl  # cost per unit of the constraint (SI)
-        multipliers[name] = lam_phys
-        span = np.where(np.isfinite(bhi - blo), bhi - blo, np.maximum(1.0, np.abs(val)))
-        near = np.minimum(np.abs(val - blo), np.abs(val - bhi)) <= 1e-6 * np.maximum(span, 1e-12)
-        act = own & ((np.abs(lam_i) > 1e-8 * lam_max) | near)
-        activity.append({"name": name, "n_active": int(act.sum()), "n_total": int(idx.size),
-                         "active_times_s": sorted({round(float(t_), 3) for t_ in times[act]}),
-                         "multiplier_sum": float(np.sum(np.abs(lam_phys))), "max_violation": violations[name]})
+        # physical value of the bounded variable; multipliers as cost per unit of the constraint (SI)
+        report(name, off + scl * wv[idx], blo, bhi, lam_i, np.where(own, lam_i, 0.0) / scl, times, own)
     status = str(stats.get("return_status", "unknown"))
     success = bool(stats.get("success", False))
     # name the worst-violated user constraint (relative to its scale); the dynamics are reported only if nothing else is violated
