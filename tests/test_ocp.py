@@ -111,7 +111,8 @@ def test_nonlinear_ocp_with_both_constraints():
     N = 50
     tr = simulate(m, eq.x, t_f, TimeVaryingFeedback(lq.t, lq.K_grid, lq.k_grid, eq.x, eq.u), t_eval=np.linspace(0, t_f, N + 1))
     bound = np.radians(10.0)
-    r = solve_ocp(m, _spec(m, eq, Q, R, S_f, z_f, t_f, N, substeps=10, warm_start=(tr.x, tr.u_applied[:-1]),
+    # 20 s collocation steps, as bench/ocp.py (10 steps per interval, 1500 stage points, take many minutes)
+    r = solve_ocp(m, _spec(m, eq, Q, R, S_f, z_f, t_f, N, substeps=2, warm_start=(tr.x, tr.u_applied[:-1]),
                            constraints=(ControlBounds(-np.full(3, bound), np.full(3, bound)), TetherSlack())))
     assert r.success, r.message
     assert np.all(np.abs(r.u) <= bound * (1 + 1e-6)) and r.x[:, m.idx_eps(1)].min() >= -1e-6
