@@ -1,5 +1,7 @@
 """The multiple-shooting OCP (Ipopt): linear-theory optimum, bounds, slack, infeasibility, errors."""
 
+import shutil
+
 import numpy as np
 import pytest
 
@@ -100,6 +102,12 @@ def test_bad_specifications():
         solve_ocp(lin, _spec(m, eq, Q, R, S_f, z_f, t_f, 10, constraints=(ControlBounds(np.ones(3), -np.ones(3)),)))
     with pytest.raises(ParameterError, match="model"):
         solve_ocp("model", _spec(m, eq, Q, R, S_f, z_f, t_f, 10))
+    with pytest.raises(ParameterError, match=r"spec.solver.*'ipopt' or 'fatrop'"):
+        solve_ocp(lin, _spec(m, eq, Q, R, S_f, z_f, t_f, 10, solver="snopt"))
+    with pytest.raises(ParameterError, match=r"spec.hessian.*'exact' with solver 'fatrop'"):
+        solve_ocp(lin, _spec(m, eq, Q, R, S_f, z_f, t_f, 10, solver="fatrop", hessian="gauss-newton"))
+    with pytest.raises(ParameterError, match=r"spec.integrator"):
+        solve_ocp(lin, _spec(m, eq, Q, R, S_f, z_f, t_f, 10, integrator="euler"))
 
 
 @pytest.mark.slow
@@ -112,13 +120,21 @@ def test_nonlinear_ocp_with_both_constraints():
     tr = simulate(m, eq.x, t_f, TimeVaryingFeedback(lq.t, lq.K_grid, lq.k_grid, eq.x, eq.u), t_eval=np.linspace(0, t_f, N + 1))
     bound = np.radians(10.0)
     # 20 s collocation steps, as bench/ocp.py (10 steps per interval, 1500 stage points, take many minutes)
-    r = solve_ocp(m, _spec(m, eq, Q, R, S_f, z_f, t_f, N, substeps=2, warm_start=(tr.x, tr.u_applied[:-1]),
-                           constraints=(ControlBounds(-np.full(3, bound), np.full(3, bound)), TetherSlack())))
+    cons = (ControlBounds(-np.full(3, bound), np.full(3, bound)), TetherSlack())
+    r = solve_ocp(m, _spec(m, eq, Q, R, S_f, z_f, t_f, N, substeps=2, warm_start=(tr.x, tr.u_applied[:-1]), constraints=cons))
     assert r.success, r.message
     assert np.all(np.abs(r.u) <= bound * (1 + 1e-6)) and r.x[:, m.idx_eps(1)].min() >= -1e-6
+    # fatrop (Riccati-based interior point) on the same nonlinear NLP, one 40 s collocation step per interval as
+    # bench/ocp.py runs it at N = 50: both solvers reach the same local optimum
+    kw = dict(substeps=1, warm_start=(tr.x, tr.u_applied[:-1]), constraints=cons)
+    ip = solve_ocp(m, _spec(m, eq, Q, R, S_f, z_f, t_f, N, **kw))
+    fa = solve_ocp(m, _spec(m, eq, Q, R, S_f, z_f, t_f, N, solver="fatrop", **kw))
+    assert ip.success and fa.success, (ip.message, fa.message)
+    assert fa.cost == pytest.approx(ip.cost, rel=1e-6)
+    np.testing.assert_allclose(fa.u, ip.u, atol=1e-4 * bound)
 
 
-@pytest.mark.parametrize("integrator, substeps", [("collocation", 4), ("rk4", 10)])
+@pytest.mark.parametrize("integrator, substeps", [("collocation", 4), ("exponential", 1), ("rk4", 10)])
 def test_ocp_integrator_against_the_simulator(integrator, substeps):
     # the OCP's own discretized dynamics (the constraints Ipopt enforces), replayed under a piecewise-constant
     # elevator schedule (random +-2 deg steps; aileron and rudder at trim, since random roll commands spin the
@@ -153,10 +169,144 @@ def test_ocp_integrator_against_the_simulator(integrator, substeps):
     coarse, fine = errs
     # measured (error / excursion of theta_1, eps_1, v3_1, Theta, q): collocation at 12.5 s steps 2e-4, 2e-3,
     # 3e-2, 0.58, 0.68 (the 18 s pitch mode is not resolved; the ablation study uses 25 s: 4e-4 on theta_1), at
-    # 3.1 s 1e-7, 1e-6, 2e-5, 4e-4, 4e-4; rk4 at 5 s 2e-4 .. 0.84, at 1.25 s 2e-6 .. 7e-3
+    # 3.1 s 1e-7, 1e-6, 2e-5, 4e-4, 4e-4; rk4 at 5 s 2e-4 .. 0.84, at 1.25 s 2e-6 .. 7e-3; exponential at 50 s
+    # 2e-4, 1e-4, 1e-3, 2e-2, 2e-2 (the pitch mode's linear part is exact), at 12.5 s 7e-7, 2e-6, 3e-5, 5e-4, 5e-4
     assert coarse[names.index("theta_1")] < 1e-3, dict(zip(names, coarse))
     assert np.max(fine[inplane]) < 1e-2, dict(zip(names, fine))
     assert np.all(fine[inplane] < 0.1 * coarse[inplane]), (coarse[inplane], fine[inplane])
+
+
+def test_exponential_collocation_resolves_the_pitch_mode_where_collocation_cannot():
+    # the same 25 s steps (two per 50 s interval), the same random elevator schedule: the pitch attitude and
+    # rate after exponential collocation against plain Gauss-Legendre collocation, both against CVODES
+    from tether_ocp import simulate
+    from tether_ocp.ocp import integrate_controls
+
+    m, eq, lin, Q, R, S_f, z_f, t_f = _problem(t_f=1000.0)
+    N, h = 20, 50.0
+    u = np.tile(eq.u, (N, 1))
+    u[:, 0] += np.radians(2.0) * np.random.default_rng(3).uniform(-1, 1, N)
+
+    class Schedule:
+        sample_time = h
+
+        def __call__(self, t, xx):
+            return u[min(int(round(t / h)), N - 1)]
+
+    tr = simulate(m, eq.x, t_f, Schedule(), t_eval=np.arange(N + 1) * h)
+    exc = np.max(np.abs(tr.x - eq.x), axis=0)
+    pitch = [list(m.state_names).index(s) for s in ("Theta", "q")]
+    err = {}
+    for integ in ("exponential", "collocation"):
+        x = integrate_controls(m, _spec(m, eq, Q, R, S_f, z_f, t_f, N, substeps=2, integrator=integ), u)
+        err[integ] = np.max(np.abs(x - tr.x)[:, pitch], axis=0) / exc[pitch]
+    # measured: exponential 1.1e-2 and 1.8e-2, collocation (2 steps of 25 s) above 0.5
+    assert np.all(err["exponential"] < 0.05), err
+    assert np.all(err["collocation"] > 10 * err["exponential"]), err
+
+
+def test_exponential_collocation_is_the_exact_zero_order_hold_on_a_linear_model():
+    # linear dynamics: the remainder f - A (x - x_eq) is B (u - u_eq), constant on the interval, which the
+    # interpolation reproduces exactly; so the nodes must match the matrix-exponential ZOH discretization
+    from scipy.linalg import expm
+
+    from tether_ocp.ocp import integrate_controls, phi_functions
+
+    m, eq, lin, Q, R, S_f, z_f, t_f = _problem(t_f=400.0)
+    N, h = 8, 50.0
+    u = eq.u + np.radians(1.0) * np.random.default_rng(5).uniform(-1, 1, (N, m.nu))
+    x = integrate_controls(lin, _spec(m, eq, Q, R, S_f, z_f, t_f, N, substeps=1, integrator="exponential"), u)
+    n = m.nx
+    big = expm(np.block([[lin.A * h, lin.B * h], [np.zeros((m.nu, n + m.nu))]]))
+    Ad, Bd = big[:n, :n], big[:n, n:]
+    z = np.zeros(n)
+    for k in range(N):
+        z = Ad @ z + Bd @ (u[k] - eq.u)
+        scale = np.maximum(np.abs(z), 1e-6 * max_state_vector(m, eq.x))
+        assert np.all(np.abs(x[k + 1] - eq.x - z) <= 1e-8 * scale), k
+    # the phi-functions against their scalar closed forms
+    for zz in (-3.0, -1e-3, 0.5, 2.0):
+        e, p1, p2, p3 = (float(v[0, 0]) for v in phi_functions(np.array([[zz]]), 3))
+        assert e == pytest.approx(np.exp(zz), rel=1e-13)
+        assert p1 == pytest.approx(np.expm1(zz) / zz, rel=1e-10)
+        assert p2 == pytest.approx((np.expm1(zz) - zz) / zz**2, rel=1e-7)
+        assert p3 == pytest.approx((np.expm1(zz) - zz - zz**2 / 2) / zz**3, rel=1e-4 if abs(zz) < 1e-2 else 1e-9)
+
+
+def test_fatrop_and_ipopt_agree_on_a_constrained_linear_problem():
+    # the same NLP, two interior-point solvers with different linear algebra (MUMPS on the whole KKT system;
+    # fatrop's Riccati recursion over the stage-ordered variables): same optimum, bounds and activity
+    m, eq, lin, Q, R, S_f, z_f, t_f = _problem()
+    bound = np.radians(2.0)
+    kw = dict(substeps=1, constraints=(ControlBounds(-np.full(3, bound), np.full(3, bound)), TetherSlack()))
+    ip = solve_ocp(lin, _spec(m, eq, Q, R, S_f, z_f, t_f, 40, **kw))
+    fa = solve_ocp(lin, _spec(m, eq, Q, R, S_f, z_f, t_f, 40, solver="fatrop", **kw))
+    assert ip.success and fa.success, (ip.message, fa.message)
+    assert fa.status == "Solve_Succeeded" and fa.iterations > 0
+    assert fa.cost == pytest.approx(ip.cost, rel=1e-7)
+    np.testing.assert_allclose(fa.u, ip.u, atol=1e-6 * bound)
+    np.testing.assert_allclose(fa.x, ip.x, atol=1e-6 * np.max(np.abs(ip.x - eq.x)))
+    assert np.all(np.abs(fa.u) <= bound * (1 + 1e-6))
+    act_ip, act_fa = ({a["name"]: a for a in r.activity} for r in (ip, fa))
+    assert act_fa["control_bounds"]["n_active"] == act_ip["control_bounds"]["n_active"] > 0
+    assert act_fa["control_bounds"]["multiplier_sum"] == pytest.approx(act_ip["control_bounds"]["multiplier_sum"], rel=1e-4)
+    # the iteration limit is reported as such
+    short = solve_ocp(lin, _spec(m, eq, Q, R, S_f, z_f, t_f, 40, solver="fatrop", max_iter=2, **kw))
+    assert not short.success and short.status == "Maximum_Iterations_Exceeded"
+
+
+def test_initial_stage_values_solve_each_intervals_collocation_equations():
+    # the initial guess: per interval, stage values from the warm-start node under its control (no chaining);
+    # the collocation residuals Ipopt / fatrop start from are then zero, where the linear interpolation of the
+    # nodes leaves them of order one (the 18 s pitch mode within a 20 s step)
+    from tether_ocp.ocp import _interval, _stage_guess
+
+    m, eq, lin, Q, R, S_f, z_f, t_f = _problem()
+    N, h = 6, 20.0
+    spec = _spec(m, eq, Q, R, S_f, z_f, N * h, N, substeps=1)
+    rng = np.random.default_rng(7)
+    Dx = max_state_vector(m, eq.x)
+    xw = eq.x + 0.3 * Dx * rng.uniform(-1, 1, (N + 1, m.nx))
+    uw = eq.u + np.radians(3.0) * rng.uniform(-1, 1, (N, m.nu))
+    F, stage_solver, offsets, _ = _interval(m.f_t, m.nx, m.nu, spec, eq.x, eq.u, Q, R, Dx)
+    stage_t = (np.arange(N)[:, None] * h + offsets[None, :]).ravel()
+    zw = _stage_guess(F, stage_solver, xw, uw, h, N, m.nx, offsets.size, stage_t)
+    assert np.array_equal(_stage_guess(F, None, xw, uw, h, N, m.nx, offsets.size, stage_t), np.column_stack(
+        [np.interp(stage_t, np.arange(N + 1) * h, xw[:, i]) for i in range(m.nx)]))
+    tn = np.arange(N + 1) * h
+    zl = np.column_stack([np.interp(stage_t, tn, xw[:, i]) for i in range(m.nx)])
+    n_in = offsets.size
+    for k in range(N):
+        res = [np.abs(np.array(F(xw[k], z[k * n_in:(k + 1) * n_in].T, uw[k], k * h, np.zeros((m.nx, n_in)))[2])).max() for z in (zw, zl)]
+        assert res[0] < 1e-8 < 1e-2 < res[1], (k, res)
+
+
+def test_fatrop_stage_order_is_a_permutation_by_stage():
+    from tether_ocp.ocp import _variable_order
+
+    nx, nu, N, n_in = 3, 2, 4, 2
+    pos = _variable_order("fatrop", nx, nu, N, n_in)
+    assert sorted(pos) == list(range(pos.size))
+    nX, nU = nx * (N + 1), nu * N
+    stage = nx + nu + nx * n_in
+    for k in range(N):  # x_k, then u_k, then the stage values of interval k
+        assert list(pos[k * nx:(k + 1) * nx]) == list(range(k * stage, k * stage + nx))
+        assert list(pos[nX + k * nu:nX + (k + 1) * nu]) == list(range(k * stage + nx, k * stage + nx + nu))
+        z0 = nX + nU + k * nx * n_in
+        assert list(pos[z0:z0 + nx * n_in]) == list(range(k * stage + nx + nu, (k + 1) * stage))
+    assert list(pos[N * nx:nX]) == list(range(N * stage, N * stage + nx))
+    assert list(_variable_order("ipopt", nx, nu, N, n_in)) == list(range(pos.size))
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(shutil.which("gcc") is None and shutil.which("cc") is None, reason="JIT needs a C compiler")
+def test_jit_compiled_nlp_gives_the_same_optimum():
+    m, eq, lin, Q, R, S_f, z_f, t_f = _problem()
+    kw = dict(substeps=1, constraints=(ControlBounds(-np.full(3, 0.05), np.full(3, 0.05)),))
+    ref = solve_ocp(lin, _spec(m, eq, Q, R, S_f, z_f, t_f, 10, **kw))
+    jit = solve_ocp(lin, _spec(m, eq, Q, R, S_f, z_f, t_f, 10, jit=True, **kw))
+    assert ref.success and jit.success
+    assert jit.cost == pytest.approx(ref.cost, rel=1e-9)
 
 
 def test_gauss_legendre_coefficients_integrate_and_differentiate_polynomials_exactly():
