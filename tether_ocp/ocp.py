@@ -48,7 +48,9 @@ everything else as constraints. Variables are scaled by the Bryson-type sizes in
 
 from __future__ import annotations
 
+import contextlib
 import math
+import tempfile
 import time
 from dataclasses import dataclass, field, replace
 from typing import Literal, Sequence
@@ -669,7 +671,11 @@ def solve_ocp(model: TetherModel | LinearSystem, spec: OCPSpec, *, verbose: bool
         opts.update({"expand": False, "jit": True, "compiler": "shell", "jit_cleanup": True,
                      "jit_options": {"flags": ["-O1"], "verbose": False}})
     try:
-        solver = ca.nlpsol("ocp", spec.solver, nlp, opts)
+        if spec.jit:  # CasADi writes the generated C sources to the working directory: compile in a scratch one
+            with tempfile.TemporaryDirectory(prefix="tether_ocp_jit_") as scratch, contextlib.chdir(scratch):
+                solver = ca.nlpsol("ocp", spec.solver, nlp, opts)
+        else:
+            solver = ca.nlpsol("ocp", spec.solver, nlp, opts)
     except RuntimeError as err:
         if not spec.jit:
             raise
