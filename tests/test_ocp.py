@@ -104,6 +104,8 @@ def test_bad_specifications():
         solve_ocp("model", _spec(m, eq, Q, R, S_f, z_f, t_f, 10))
     with pytest.raises(ParameterError, match=r"spec.solver.*'ipopt' or 'fatrop'"):
         solve_ocp(lin, _spec(m, eq, Q, R, S_f, z_f, t_f, 10, solver="snopt"))
+    with pytest.raises(ParameterError, match=r"spec.integrator.*solver 'fatrop'"):
+        solve_ocp(lin, _spec(m, eq, Q, R, S_f, z_f, t_f, 10, solver="fatrop", integrator="rk4"))
     with pytest.raises(ParameterError, match=r"spec.hessian.*'exact' with solver 'fatrop'"):
         solve_ocp(lin, _spec(m, eq, Q, R, S_f, z_f, t_f, 10, solver="fatrop", hessian="gauss-newton"))
     with pytest.raises(ParameterError, match=r"spec.integrator"):

@@ -23,8 +23,8 @@ the tests):
   remainder f - A (x - x_eq), which carries the controls and the nonlinearity, is interpolated at
   the Gauss points; the stage values are lifted as for collocation. The 18 s pitch mode, which
   20 s collocation steps cannot resolve, is then exact in its linear part: measured against the
-  simulator at 25 s steps, pitch attitude within 1 % of its excursion against 60-270 % for
-  collocation (tests/test_ocp.py).
+  simulator, pitch attitude and rate within 1-2 % of their excursion at 25-50 s steps, where
+  collocation is off by 60-70 % at 12.5 s and 260-470 % at 50 s (tests/test_ocp.py).
 * ``"rk4"``: `substeps` classical RK4 steps per interval, the state and running cost integrated
   together (the shooting map is explicit; only the nodes are variables).
 
@@ -35,8 +35,8 @@ are ordered stage by stage (x_k, u_k, Z_k) and each interval's gap-closing rows 
 come first among its constraints; fatrop detects the structure from the Jacobian's sparsity. Its
 cost per iteration grows with the cube of the variables per interval (controls plus lifted stage
 values), so it pays off with few substeps per interval. Both return the same optimum (tested).
-``OCPSpec.jit`` compiles the NLP's functions with the system C compiler (CasADi's JIT): about 4x
-faster derivatives for a build of tens of seconds.
+``OCPSpec.jit`` compiles the NLP's functions with the system C compiler (CasADi's JIT): measured 2-2.6x
+faster derivatives at one collocation step per interval (none at two), for a build of 35-160 s.
 
 The running cost is integrated by the integrator's own quadrature (Gauss weights, or RK4 on the
 cost as an extra state). The slack constraint can also be imposed at the integrator's interior
@@ -135,7 +135,7 @@ class OCPSpec:
     max_iter, tol : the solver's iteration limit and tolerance.
     hessian : "exact" (CasADi second derivatives) or "limited-memory" (Ipopt's L-BFGS).
     ipopt_options : extra Ipopt options (names without the "ipopt." prefix), applied last.
-    solver : "ipopt" (default) or "fatrop" (structure-exploiting, Riccati-based; exact Hessian only).
+    solver : "ipopt" (default) or "fatrop" (structure-exploiting, Riccati-based; exact Hessian and a lifted integrator only).
     fatrop_options : extra fatrop options (e.g. {"mu_init": 1e-2}), applied last.
     jit : compile the NLP functions with the C compiler before solving (needs gcc/cc; build time grows by tens of seconds).
     """
@@ -295,6 +295,8 @@ def _validate(spec: OCPSpec, nx: int, nu: int):
         raise ParameterError(f"`spec.solver` must be 'ipopt' or 'fatrop'; got {spec.solver!r}.")
     if spec.solver == "fatrop" and not ca.has_nlpsol("fatrop"):
         raise ParameterError(f"`spec.solver='fatrop'` needs CasADi's fatrop plugin, which this casadi {ca.__version__} lacks.")
+    if spec.solver == "fatrop" and spec.integrator == "rk4":  # measured: fatrop ran for many minutes on the RK4 NLP
+        raise ParameterError("`spec.integrator` must be 'collocation' or 'exponential' with solver 'fatrop'; got 'rk4'.")
     if spec.solver == "fatrop" and spec.hessian != "exact":
         raise ParameterError(f"`spec.hessian` must be 'exact' with solver 'fatrop'; got {spec.hessian!r}.")
 
