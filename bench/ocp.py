@@ -9,7 +9,8 @@ function evaluations (objective, constraints and their derivatives) and the solv
 MUMPS factorizations, or fatrop's Riccati solves), for three configurations of the same NLP:
 Ipopt (MUMPS on the whole KKT system), fatrop (the same interior-point method with a Riccati recursion
 over the stages), and fatrop with the NLP's functions JIT-compiled by the C compiler (build time includes
-the compilation). All three reach the same optimum; the cost column shows it.
+the compilation). The cost column shows which optimum each reaches (the problem is nonconvex: at N = 50
+fatrop finds a lower local optimum than Ipopt, at N = 100 the two agree to 2e-5).
 Target (issue 6): N = 100 in <= 2 s of solver wall time.
 Run: python bench/ocp.py [--quick] [--step S] [--solver ipopt|fatrop|fatrop-jit|all] [--hessian exact|gauss-newton]
      [--integrator collocation|exponential|rk4]
