@@ -579,8 +579,8 @@ def solve_ocp(model: TetherModel | LinearSystem, spec: OCPSpec, *, verbose: bool
     # logical order [nodes, controls, stage values]; the solver's vector is a permutation of it (`pos`):
     # the same for Ipopt, stage by stage (x_k, u_k, Z_k) for fatrop's Riccati structure
     pos = _variable_order(spec.solver, nx, nu, N, n_in if colloc else 0)
-    ws = ca.MX.sym("w", nX + nU + nZ)
-    wl = ws[pos.tolist()]
+    w = ca.MX.sym("w", nX + nU + nZ)
+    wl = w[pos.tolist()]
     XI, ETA = ca.reshape(wl[:nX], nx, N + 1), ca.reshape(wl[nX:nX + nU], nu, N)
     ZI = ca.reshape(wl[nX + nU:], nx, N * n_in) if colloc else None
     X = xed + ca.diag(Dxd) @ XI
@@ -645,7 +645,6 @@ def solve_ocp(model: TetherModel | LinearSystem, spec: OCPSpec, *, verbose: bool
             idx = [xnames.index(s_) for s_ in c.states]
             add(c.name, (X[idx, N] - ca.DM(xe[idx] + z_f[idx])) / ca.DM(Dx[idx]), 0.0, 0.0, np.full(len(idx), spec.t_f), N)
 
-    w = ws
     # constraint rows in the solver's order: interval by interval, the gap-closing rows x_{k+1} - F first, then
     # the interval's other rows (fatrop's stage structure; a stable sort keeps each group's own order). `row`
     # maps the solver's rows back to the named groups.
@@ -669,11 +668,12 @@ def solve_ocp(model: TetherModel | LinearSystem, spec: OCPSpec, *, verbose: bool
             H_J = ca.sparsify(H_J)
         opts["hess_lag"] = ca.Function("nlp_hess_l", {"x": w, "lam_f": sigma_f, "hess_gamma_x_x": sigma_f * H_J},
                                        ["x", "p", "lam_f", "lam_g"], ["hess_gamma_x_x"])
-    if spec.jit:  # keep the mapped interval functions (not one expanded graph) and compile them with the C compiler
-        opts.update({"expand": False, "jit": True, "compiler": "shell", "jit_cleanup": True,
-                     "jit_options": {"flags": ["-O1"], "verbose": False}})
     try:
-        if spec.jit:  # CasADi writes the generated C sources to the working directory: compile in a scratch one
+        if spec.jit:
+            # keep the mapped interval functions (not one expanded graph) and compile them with the C compiler;
+            # CasADi writes the generated C sources to the working directory, so compile in a scratch one
+            opts.update({"expand": False, "jit": True, "compiler": "shell", "jit_cleanup": True,
+                         "jit_options": {"flags": ["-O1"], "verbose": False}})
             with tempfile.TemporaryDirectory(prefix="tether_ocp_jit_") as scratch, contextlib.chdir(scratch):
                 solver = ca.nlpsol("ocp", spec.solver, nlp, opts)
         else:
@@ -746,7 +746,7 @@ def solve_ocp(model: TetherModel | LinearSystem, spec: OCPSpec, *, verbose: bool
     iterations = int(stats.get("iter_count", -1))
     if spec.solver == "fatrop":  # fatrop reports an integer flag; name the two cases we can tell apart for sure
         flag = int(stats.get("fatrop", {}).get("return_flag", -1))
-        status = ("Solve_Succeeded" if success else "Maximum_Iterations_Exceeded" if iterations >= spec.fatrop_options.get("max_iter", spec.max_iter)
+        status = ("Solve_Succeeded" if success else "Maximum_Iterations_Exceeded" if iterations >= opts["fatrop"]["max_iter"]
                   else f"fatrop_return_flag_{flag}")
     else:
         status = str(stats.get("return_status", "unknown"))
