@@ -93,3 +93,38 @@ def test_bad_state_feedback_shapes():
         StateFeedback(np.zeros((3, 11)), np.zeros(12), np.zeros(3))
     with pytest.raises(ParameterError, match="u_min` must be <= `u_max"):
         ActuatorLimits([1.0], [0.0])
+
+
+class _Sampled:
+    """A sampled controller that misbehaves at its third sample."""
+
+    sample_time = 10.0
+
+    def __init__(self, bad):
+        self.bad, self.k = bad, 0
+
+    def __call__(self, t, x):
+        self.k += 1
+        if self.k < 3:
+            return np.zeros(3)
+        if self.bad == "raise":
+            raise RuntimeError("sensor lost")
+        return None if self.bad == "none" else np.array([np.nan, 0.0, 0.0])
+
+
+@pytest.mark.parametrize("bad,fragment", [("none", "returned None at t = 20 s"), ("nan", "returned [nan, 0.0, 0.0] at t = 20 s"),
+                                          ("raise", "raised RuntimeError: sensor lost at t = 20 s")])
+def test_a_misbehaving_sampled_controller_stops_the_run_and_keeps_what_was_reached(bad, fragment):
+    m, eq = model_and_equilibrium(1, "aero")
+    tr = simulate(m, eq.x, 60.0, _Sampled(bad), dt_output=5.0)
+    assert not tr.success and fragment in tr.message and "_Sampled" in tr.message
+    assert tr.t[-1] == pytest.approx(20.0) and tr.x.shape == (tr.t.size, m.nx)
+    assert np.all(np.isfinite(tr.u)) and tr.outputs["tensions"].shape[0] == tr.t.size  # inputs and outputs of the part flown
+
+
+def test_a_non_finite_initial_state_is_refused_before_anything_runs():
+    m, eq = model_and_equilibrium(1, "aero")
+    x0 = eq.x.copy()
+    x0[1] = np.nan
+    with pytest.raises(ParameterError, match=r"`x0` must be finite; got NaN or inf at index 1 \(theta_1\)"):
+        simulate(m, x0, 10.0)
