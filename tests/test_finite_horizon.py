@@ -183,7 +183,7 @@ def test_cost_equals_direct_qp_optimum(z_r):
     # O(h⁴)), so the gap is predicted, not just bounded; its relative error is O(h²) (≈ 1e-5 here).
     h = horizon / N
     t = np.linspace(0.0, horizon, 4001)
-    _, u = lq.simulate_linear(X03, t)
+    u = lq.simulate_linear(X03, t).u
     du = np.gradient(u[:, 0], t)
     predicted_gap = h**2 / 24 * simpson(du * R3[0, 0] * du, x=t)
     assert J_qp > J
@@ -193,7 +193,8 @@ def test_cost_equals_direct_qp_optimum(z_r):
 def test_simulated_trajectory_cost_equals_cost_formula():
     lq = finite_horizon_lq(A3, B3, Q3, R3, S_f=SF3, z_f=ZF3, z_r=ZR3, t_f=4.0)
     t = np.linspace(0.0, 4.0, 4001)
-    x, u = lq.simulate_linear(X03, t)
+    traj = lq.simulate_linear(X03, t)
+    x, u = traj.x, traj.u
     e = x - ZR3
     running = np.einsum("ti,ij,tj->t", e, Q3, e) + np.einsum("ti,ij,tj->t", u, R3, u)
     J = 0.5 * (x[-1] - ZF3) @ SF3 @ (x[-1] - ZF3) + 0.5 * simpson(running, x=t)
@@ -210,7 +211,7 @@ def test_costate_split_sign_satisfies_necessary_conditions():
     H = np.zeros((2 * n + 1, 2 * n + 1))  # (x, λ, 1)
     H[:n, :n], H[:n, n : 2 * n], H[n : 2 * n, :n], H[n : 2 * n, n : 2 * n] = A3, -G, -Q3, -A3.T
     H[n : 2 * n, -1] = Q3 @ ZR3
-    x_fb, _ = lq.simulate_linear(X03, [0.0, 1.5, 4.0])
+    x_fb = lq.simulate_linear(X03, [0.0, 1.5, 4.0]).x
     for sign, should_match in ((-1.0, True), (+1.0, False)):
         lam0 = lq.S(0.0) @ X03 + sign * lq.s(0.0)
         w = [scipy.linalg.expm(H * t) @ np.concatenate([X03, lam0, [1.0]]) for t in (1.5, 4.0)]
@@ -235,7 +236,7 @@ def test_large_terminal_weight_reaches_target():
     miss = []
     for w in (1e4, 1e6):
         lq = finite_horizon_lq(A3, B3, Q3, R3, S_f=w * np.eye(3), z_f=ZF3, t_f=6.0)
-        x, _ = lq.simulate_linear(X03, [6.0])
+        x = lq.simulate_linear(X03, [6.0]).x
         miss.append(np.linalg.norm(x[-1] - ZF3) / np.linalg.norm(ZF3))
     # the miss distance is O(1/‖S_f‖) for a controllable system: ×100 weight → ~×1/100 miss
     assert miss[1] < 1e-4 and 50 < miss[0] / miss[1] < 200
@@ -246,7 +247,7 @@ def test_dense_values_between_grid_points_are_exact():
     fine = finite_horizon_lq(A3, B3, Q3, R3, S_f=SF3, z_f=ZF3, z_r=ZR3, t_f=4.0, grid_step=0.01)
     t = fine.t[1:-1:37]
     assert _rel(lq.S(t), fine.S(t)) < 1e-12 and _rel(lq.s(t), fine.s(t)) < 1e-12 and _rel(lq.c(t), fine.c(t)) < 1e-12
-    assert _rel(lq.simulate_linear(X03, t)[0], fine.simulate_linear(X03, t)[0]) < 1e-12
+    assert _rel(lq.simulate_linear(X03, t).x, fine.simulate_linear(X03, t).x) < 1e-12
 
 
 def test_stiff_long_horizon_is_stable():
@@ -298,7 +299,7 @@ def test_callable_reference():
     assert _rel(ex.s_grid, od.s_grid) < 1e-8 and _rel(ex.c_grid, od.c_grid) < 1e-8
     x0 = X03[:2]
     assert abs(ex.cost(x0) - od.cost(x0)) < 1e-8 * abs(od.cost(x0))
-    assert _rel(ex.simulate_linear(x0)[0], od.simulate_linear(x0)[0]) < 1e-8
+    assert _rel(ex.simulate_linear(x0).x, od.simulate_linear(x0).x) < 1e-8
 
 
 @pytest.mark.parametrize("method", ["auto", "ode"])
@@ -327,7 +328,7 @@ GOOD = dict(A=A3, B=B3, Q=Q3, R=R3, S_f=SF3, z_f=ZF3, t_f=4.0)
     [
         (dict(t_f=0.0), ParameterError, r"`t_f` must be greater than `t0` \(horizon > 0\); got t_f = 0, t0 = 0"),
         (dict(t_f=1.0, t0=2.0), ParameterError, r"`t_f` must be greater than `t0`"),
-        (dict(t_f=np.inf), ParameterError, r"`t_f` must be finite"),
+        (dict(t_f=np.inf), ParameterError, r"`t_f` must be a finite number \(s\); got inf"),
         (dict(z_r=np.ones(4)), ShapeError, r"`z_r` must have shape \(3,\); got shape \(4,\)"),
         (dict(z_r=lambda t: np.ones(2)), ShapeError, r"`z_r\(t\)` must return shape \(3,\); got shape \(2,\) at t = 0"),
         (dict(z_r=lambda t: 1 / 0), ParameterError, r"`z_r` must be callable as z_r\(t\)"),
@@ -341,8 +342,8 @@ GOOD = dict(A=A3, B=B3, Q=Q3, R=R3, S_f=SF3, z_f=ZF3, t_f=4.0)
         (dict(A=np.ones((3, 2))), ShapeError, r"`A` must be square; got shape \(3, 2\)"),
         (dict(A=np.full((3, 3), np.nan)), ParameterError, r"`A` must be finite"),
         (dict(z_f=np.zeros(2)), ShapeError, r"`z_f` must have shape \(3,\); got shape \(2,\)"),
-        (dict(method="rk4"), ParameterError, r"`method` must be one of \('auto', 'exact', 'ode'\); got 'rk4'"),
-        (dict(grid_step=0.0), ParameterError, r"`grid_step` must be positive"),
+        (dict(method="rk4"), ParameterError, r"`method` must be one of 'auto', 'exact', 'ode'; got 'rk4'"),
+        (dict(grid_step=0.0), ParameterError, r"`grid_step` must be a positive finite number \(s\); got 0"),
     ],
 )
 def test_bad_input_raises(change, error, match):
@@ -398,3 +399,34 @@ def test_polynomial_tracking_bad_coefficients():
     with pytest.raises(ShapeError, match="z_r_coeffs"):
         polynomial_tracking_lq(np.eye(2), np.ones((2, 1)), np.eye(2), np.eye(1), S_f=np.eye(2), z_f=np.zeros(2), t_f=1.0,
                                z_r_coeffs=np.zeros((3, 3)))
+
+
+def test_simulate_linear_returns_a_trajectory():
+    from tether_ocp.trajectory import Trajectory
+
+    for method in ("exact", "ode"):
+        lq = finite_horizon_lq(A3, B3, Q3, R3, S_f=SF3, z_f=ZF3, z_r=ZR3, t_f=4.0, method=method)
+        traj = lq.simulate_linear(X03, [0.0, 1.0, 4.0])
+        assert isinstance(traj, Trajectory) and traj.success
+        assert traj.state_names == ("x_0", "x_1", "x_2") and traj.input_names == ("u_0",) and traj.state_units == ()
+        np.testing.assert_array_equal(traj.t, [0.0, 1.0, 4.0])
+        np.testing.assert_array_equal(traj.x[0], X03)
+        # u is the optimal law u = −K(t)x + k(t) at the samples
+        u = [-lq.gain(t) @ x + lq.feedforward(t) for t, x in zip(traj.t, traj.x)]
+        assert _rel(traj.u, np.array(u)) < 1e-12
+    assert lq.simulate_linear(X03).t.shape == lq.t.shape  # default: the grid
+
+
+def test_polynomial_tracking_validates_like_finite_horizon_lq():
+    from tether_ocp.finite_horizon import polynomial_tracking_lq
+
+    kw = dict(S_f=np.eye(2), z_f=np.zeros(2), t_f=1.0)
+    A, B, Q, R = np.eye(2), np.ones((2, 1)), np.eye(2), np.eye(1)
+    with pytest.raises(ParameterError, match=r"`z_r_coeffs` must be finite"):
+        polynomial_tracking_lq(A, B, Q, R, **kw, z_r_coeffs=np.full((2, 2), np.nan))
+    with pytest.raises(ParameterError, match=r"`Q` must be finite"):
+        polynomial_tracking_lq(A, B, np.full((2, 2), np.nan), R, **kw, z_r_coeffs=np.zeros((2, 2)))
+    with pytest.raises(ParameterError, match=r"`t_f` must be greater than `t0`"):
+        polynomial_tracking_lq(A, B, Q, R, **{**kw, "t_f": 0.0}, z_r_coeffs=np.zeros((2, 2)))
+    with pytest.raises(ShapeError, match=r"`x0` must have shape \(2,\)"):
+        polynomial_tracking_lq(A, B, Q, R, **kw, z_r_coeffs=np.zeros((2, 2))).cost(np.zeros(3))

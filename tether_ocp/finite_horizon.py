@@ -28,30 +28,12 @@ with ``λ = S x + s`` the terminal condition ``λ(t_f) = S_f x_f − S_f z_f`` f
 ``λ0 = S(t0) x0 − s(t0)``. (Eq. 23's differential equation is homogeneous for ``z_r = 0`` and is the
 same under either sign, so only the boundary condition decides.)
 
-Methods. ``"exact"`` propagates the Riccati solution of the system augmented by a constant state,
-``x̃ = (x, 1)``, ``S̃ = [[S, −s], [−sᵀ, c]]`` (so S, s and c come out of one matrix equation), with
-the exact flow map of the Riccati equation over a step ``δ`` (``τ = t_f − t``)::
-
-    S̃(τ + δ) = Q_δ + A_δᵀ S̃(τ) [I + G_δ S̃(τ)]⁻¹ A_δ,
-
-where ``(A_δ, G_δ, Q_δ)`` is the scattering form of the Hamiltonian matrix exponential over ``δ``,
-built from ``e^{Hδ/2^k}`` on a short substep and ``k`` exact doublings (see :func:`_scattering`).
-Only bounded, PSD quantities are combined, so it is stable for any horizon and any stiffness,
-needs no algebraic Riccati solution (unstabilizable modes are fine), and is exact between grid
-points too (dense output by one more flow map). A callable ``z_r`` keeps the exact ``S(t)`` and
-integrates ``s, c`` backward with Radau (costly: one flow-map evaluation per right-hand side).
-The classical alternative ``S = S∞ + Δ`` about the stabilizing algebraic solution was tried and
-dropped: when weakly controlled slow modes make ``‖S∞‖ ≫ ‖S(t)‖`` (orbital-rate modes under
-aerodynamic control), the residual floor of the computed ``S∞`` (≈ ε‖S∞‖²‖G‖) drives an error of
-order ``τ·residual`` (6e-7 relative at τ = 10 s on the 66-state stand-in of ``bench/riccati.py``, against 5e-13 here).
-``"ode"`` integrates the vectorized augmented Riccati equation backward with Radau (analytic
-Jacobian, rtol 1e-10), symmetrized; its Jacobian has ``(n+1)⁴`` entries, so it is meant for small
-models and as a cross-check. ``"auto"`` is ``"exact"``, which applies to every problem accepted.
-
-References: A. E. Bryson and Y.-C. Ho, *Applied Optimal Control*, 1975, Sec. 5.2 (tracking, the
-``S, s`` split); E. K.-W. Chu, H.-Y. Fan, W.-W. Lin, "A structure-preserving doubling algorithm for
-continuous-time algebraic Riccati equations", Linear Algebra Appl. 396, 2005 (the doubling
-formulas); N. J. Higham, SIAM J. Matrix Anal. Appl. 26(4), 2005 (Padé degree for expm).
+Methods: ``"exact"`` (the exact flow map of the Riccati equation, Hamiltonian scattering form with
+doubling; stable for any horizon and stiffness, exact between grid points) and ``"ode"`` (Radau on
+the vectorized equation; small models, a cross-check); ``"auto"`` is ``"exact"``, which applies to
+every problem accepted. The kernel is :mod:`tether_ocp._riccati_flow`, where the methods are
+described; this module holds the API and the argument validation (:mod:`tether_ocp.validation`).
+Reference: A. E. Bryson and Y.-C. Ho, *Applied Optimal Control*, 1975, Sec. 5.2 (the ``S, s`` split).
 """
 
 from __future__ import annotations
@@ -59,23 +41,22 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from functools import lru_cache
 from typing import Literal, Union
 
 import numpy as np
-import scipy.sparse as sp
 from numpy.typing import ArrayLike
-from scipy.integrate import solve_ivp
 
-from ._checks import as_matrix, check_finite, check_square, check_symmetric_pd, check_symmetric_psd
+from ._riccati_flow import solve_riccati_flow
 from .errors import ParameterError, ShapeError
+from .trajectory import Trajectory
+from .validation import (as_float, as_matrix, as_vector, check_choice, check_finite, check_square, check_symmetric_pd,
+                         check_symmetric_psd, readonly)
 
 __all__ = ["FiniteHorizonLQ", "finite_horizon_lq", "PolynomialTrackingLQ", "polynomial_tracking_lq"]
 
 Reference = Union[None, ArrayLike, Callable[[float], ArrayLike]]
 Method = Literal["auto", "exact", "ode"]
 _METHODS = ("auto", "exact", "ode")
-_RTOL = 1e-10  # Radau tolerance of the "ode" method and of the callable-z_r co-state integration
 _DEFAULT_INTERVALS = 200  # default grid: horizon / 200
 
 
@@ -87,7 +68,7 @@ class FiniteHorizonLQ:
     Attributes
     ----------
     t : ndarray, shape (n_t,)
-        Ascending grid on ``[t0, t_f]`` [s]; ``t[0] = t0``, ``t[-1] = t_f``.
+        Ascending grid on ``[t0, t_f]`` (s); ``t[0] = t0``, ``t[-1] = t_f``.
     S_grid : ndarray, shape (n_t, n, n)
         ``S(t)`` on the grid (symmetric PSD).
     s_grid : ndarray, shape (n_t, n)
@@ -127,7 +108,7 @@ class FiniteHorizonLQ:
     t_f: float
     z_r: np.ndarray | Callable[[float], ArrayLike] | None
     _dense: Callable[[float], tuple[np.ndarray, np.ndarray, float]] = field(repr=False, compare=False)
-    _trajectory: Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]] | None = field(repr=False, compare=False)
+    _trajectory: Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]] = field(repr=False, compare=False)
 
     def __repr__(self) -> str:
         n, m = self.B.shape
@@ -149,46 +130,81 @@ class FiniteHorizonLQ:
         return out[0] if ts.ndim == 0 else np.stack(out).reshape(ts.shape + out[0].shape)
 
     def S(self, t: ArrayLike) -> np.ndarray:
-        """Riccati matrix ``S(t)``, shape (n, n) (or (n_t, n, n) for an array of times)."""
+        """Riccati matrix ``S(t)``, shape (n, n) (or (n_t, n, n) for an array of times).
+
+        Parameters
+        ----------
+        t : float or array_like
+            Time or times in ``[t0, t_f]`` (s).
+        """
         return self._map(t, lambda S, s, c: S)
 
     def s(self, t: ArrayLike) -> np.ndarray:
-        """Riccati vector ``s(t)``, shape (n,) (or (n_t, n))."""
+        """Riccati vector ``s(t)``, shape (n,) (or (n_t, n)).
+
+        Parameters
+        ----------
+        t : float or array_like
+            Time or times in ``[t0, t_f]`` (s).
+        """
         return self._map(t, lambda S, s, c: s)
 
     def c(self, t: ArrayLike) -> np.ndarray:
-        """Scalar ``c(t)`` of the cost-to-go (0-d array, or (n_t,))."""
+        """Scalar ``c(t)`` of the cost-to-go (0-d array, or (n_t,)).
+
+        Parameters
+        ----------
+        t : float or array_like
+            Time or times in ``[t0, t_f]`` (s).
+        """
         return self._map(t, lambda S, s, c: np.asarray(c))
 
     def gain(self, t: ArrayLike) -> np.ndarray:
-        """Feedback gain ``K(t) = R⁻¹BᵀS(t)``, shape (m, n) (or (n_t, m, n))."""
+        """Feedback gain ``K(t) = R⁻¹BᵀS(t)``, shape (m, n) (or (n_t, m, n)).
+
+        Parameters
+        ----------
+        t : float or array_like
+            Time or times in ``[t0, t_f]`` (s).
+        """
         return self._map(t, lambda S, s, c: np.linalg.solve(self.R, self.B.T @ S))
 
     def feedforward(self, t: ArrayLike) -> np.ndarray:
-        """Feedforward ``k(t) = R⁻¹Bᵀs(t)``, shape (m,) (or (n_t, m)); the law is ``u = −K x + k``."""
+        """Feedforward ``k(t) = R⁻¹Bᵀs(t)``, shape (m,) (or (n_t, m)); the law is ``u = −K x + k``.
+
+        Parameters
+        ----------
+        t : float or array_like
+            Time or times in ``[t0, t_f]`` (s).
+        """
         return self._map(t, lambda S, s, c: np.linalg.solve(self.R, self.B.T @ s))
 
     def cost(self, x0: ArrayLike) -> float:
-        """Optimal cost ``J* = ½x0ᵀS(t0)x0 − s(t0)ᵀx0 + ½c(t0)`` from the deviation ``x0`` (n,) at ``t0``."""
-        x0 = _vector("x0", x0, self.A.shape[0])
+        """Optimal cost ``J* = ½x0ᵀS(t0)x0 − s(t0)ᵀx0 + ½c(t0)`` from the deviation ``x0`` (n,) at ``t0``.
+
+        Parameters
+        ----------
+        x0 : array_like, shape (n,)
+            Initial deviation at ``t0`` (SI units of the states).
+        """
+        x0 = as_vector("x0", x0, self.A.shape[0])
         return float(0.5 * x0 @ self.S_grid[0] @ x0 - self.s_grid[0] @ x0 + 0.5 * self.c_grid[0])
 
-    def simulate_linear(self, x0: ArrayLike, t: ArrayLike | None = None) -> tuple[np.ndarray, np.ndarray]:
+    def simulate_linear(self, x0: ArrayLike, t: ArrayLike | None = None) -> Trajectory:
         """Optimal trajectory of the linear model from ``x(t0) = x0`` under ``u = −K(t)x + k(t)``.
 
         Parameters
         ----------
         x0 : array_like, shape (n,)
-            Initial deviation at ``t0``.
+            Initial deviation at ``t0`` (SI units of the states).
         t : array_like, shape (n_t,), optional
-            Ascending output times in ``[t0, t_f]`` [s]; default the grid :attr:`t`.
+            Ascending output times in ``[t0, t_f]`` (s); default the grid :attr:`t`.
 
         Returns
         -------
-        x : ndarray, shape (n_t, n)
-            States at ``t``.
-        u : ndarray, shape (n_t, m)
-            Optimal controls at ``t``.
+        Trajectory
+            ``t`` the output times (s), ``x`` (n_t, n) the deviation states and ``u`` (n_t, m) the
+            optimal controls at them, named ``"x_0", …`` and ``"u_0", …`` (units unknown here).
 
         Notes
         -----
@@ -196,69 +212,46 @@ class FiniteHorizonLQ:
         ``x̃(t_b) = [I + G_δ S̃(t_b)]⁻¹ A_δ x̃(t_a)`` between output times; otherwise Radau
         integrates the closed loop (relative tolerance 1e-10).
         """
-        n = self.A.shape[0]
-        x0 = _vector("x0", x0, n)
+        n, m = self.B.shape
+        x0 = as_vector("x0", x0, n)
         ts = self.t if t is None else self._times(np.atleast_1d(t))
         if ts.ndim != 1 or np.any(np.diff(ts) < 0):
             raise ParameterError(f"`t` must be a 1-D ascending array of times; got shape {ts.shape}.")
-        if self._trajectory is not None:
-            return self._trajectory(ts, x0)
-        G = self.B @ np.linalg.solve(self.R, self.B.T)
-
-        def dense(ti: float):
-            return self._dense(min(max(ti, self.t0), self.t_f))
-
-        def rhs(ti, x):
-            S, s, _ = dense(ti)
-            return self.A @ x - G @ (S @ x - s)
-
-        def jac(ti, x):
-            return self.A - G @ dense(ti)[0]
-
-        xs = np.repeat(x0[None], len(ts), 0)
-        if ts[-1] > self.t0:
-            scale = max(1.0, float(np.max(np.abs(x0))), float(np.max(np.abs(self.z_f))))
-            sol = solve_ivp(rhs, (self.t0, float(ts[-1])), x0, method="Radau", t_eval=ts, jac=jac,
-                            rtol=_RTOL, atol=1e-13 * scale)
-            xs = _pad(sol.y.T, len(ts))
-        u = []
-        for ti, xi in zip(ts, xs):
-            S, s, _ = dense(float(ti))
-            u.append(-np.linalg.solve(self.R, self.B.T @ (S @ xi - s)))
-        return xs, np.array(u)
-
-
-def _readonly(a: np.ndarray) -> np.ndarray:
-    a.flags.writeable = False
-    return a
+        xs, us = self._trajectory(ts, x0)
+        ok = bool(np.all(np.isfinite(xs)))
+        return Trajectory(t=ts, x=xs, u=us, state_names=tuple(f"x_{i}" for i in range(n)),
+                          input_names=tuple(f"u_{j}" for j in range(m)), success=ok,
+                          message="" if ok else "the closed-loop integration stopped early (NaN after it)",
+                          info={"kind": "finite-horizon LQ, linear model", "method": self.method})
 
 
 # ---------------------------------------------------------------- argument checks
-def _vector(name: str, v: ArrayLike, n: int) -> np.ndarray:
-    try:
-        a = np.array(v, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ParameterError(f"`{name}` must be a real vector of shape ({n},); got {type(v).__name__}.") from exc
-    if a.shape != (n,):
-        raise ShapeError(f"`{name}` must have shape ({n},); got shape {a.shape}.")
-    return check_finite(name, a)
-
-
-def _time(name: str, v: float) -> float:
-    try:
-        x = float(v)
-    except (TypeError, ValueError) as exc:
-        raise ParameterError(f"`{name}` must be a real number [s]; got {v!r}.") from exc
-    if not math.isfinite(x):
-        raise ParameterError(f"`{name}` must be finite; got {x}.")
-    return x
+def _validate(A, B, Q, R, S_f, z_f, t0, t_f, method, grid_step):
+    """Every rule of :func:`finite_horizon_lq` but the reference's, in order; the validated values."""
+    A = check_square("A", as_matrix("A", A))
+    n = A.shape[0]
+    if np.ndim(B) == 1 and len(B) == n:  # a single input may be given as a vector
+        B = np.reshape(B, (n, 1))
+    B = as_matrix("B", B, (n, None))
+    m = B.shape[1]
+    Q = check_symmetric_psd("Q", check_square("Q", as_matrix("Q", Q), n))
+    R = check_symmetric_pd("R", check_square("R", as_matrix("R", R), m))
+    S_f = check_symmetric_psd("S_f", check_square("S_f", as_matrix("S_f", S_f), n))
+    z_f = as_vector("z_f", z_f, n)
+    t0, t_f = as_float("t0", t0, unit="s"), as_float("t_f", t_f, unit="s")
+    if not t_f > t0:
+        raise ParameterError(f"`t_f` must be greater than `t0` (horizon > 0); got t_f = {t_f:g}, t0 = {t0:g}.")
+    grid_step = (t_f - t0) / _DEFAULT_INTERVALS if grid_step is None else grid_step
+    grid_step = as_float("grid_step", grid_step, positive=True, unit="s")
+    return A, B, Q, R, S_f, z_f, t0, t_f, check_choice("method", method, _METHODS), grid_step
 
 
 def _reference(z_r: Reference, n: int, t0: float, t_f: float) -> np.ndarray | Callable[[float], np.ndarray] | None:
+    """The validated reference: None (also for z_r = 0), an (n,) array, or a float-returning callable."""
     if z_r is None:
         return None
     if not callable(z_r):
-        z = _vector("z_r", z_r, n)
+        z = as_vector("z_r", z_r, n)
         return None if not np.any(z) else z
 
     def ref(t: float) -> np.ndarray:
@@ -274,210 +267,6 @@ def _reference(z_r: Reference, n: int, t0: float, t_f: float) -> np.ndarray | Ca
         check_finite("z_r(t)", z)
     return ref
 
-
-# ---------------------------------------------------------------- exact method: helpers
-_PADE9 = (17643225600.0, 8821612800.0, 2075673600.0, 302702400.0, 30270240.0, 2162160.0, 110880.0, 3960.0, 90.0, 1.0)
-
-
-def _expm_small(X: np.ndarray) -> np.ndarray:
-    """``e^X`` by the [9/9] Padé approximant, accurate to roundoff for ‖X‖₁ ≤ 2.1 (Higham 2005, θ₉).
-
-    numpy-only on purpose: on small matrices ``scipy.linalg.expm`` can be 100× slower when numpy's
-    and scipy's bundled OpenBLAS thread pools contend for the cores.
-    """
-    b = _PADE9
-    I = np.eye(len(X))
-    X2 = X @ X
-    X4 = X2 @ X2
-    X6 = X4 @ X2
-    X8 = X4 @ X4
-    U = X @ (b[9] * X8 + b[7] * X6 + b[5] * X4 + b[3] * X2 + b[1] * I)
-    V = b[8] * X8 + b[6] * X6 + b[4] * X4 + b[2] * X2 + b[0] * I
-    return np.linalg.solve(V - U, V + U)
-
-
-def _scattering(A: np.ndarray, G: np.ndarray, Q: np.ndarray, delta: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The exact flow map of ``dS/dτ = AᵀS + SA − SGS + Q`` over ``δ`` as a triple ``(A_δ, G_δ, Q_δ)``.
-
-    ``S(τ + δ) = Q_δ + A_δᵀ S(τ) [I + G_δ S(τ)]⁻¹ A_δ``, with ``G_δ, Q_δ`` symmetric PSD. The triple
-    is the scattering form of the Hamiltonian two-point problem on ``[0, δ]``: with ``x(0)`` and
-    ``λ(δ)`` given, ``x(δ) = A_δ x(0) − G_δ λ(δ)`` and ``λ(0) = Q_δ x(0) + A_δᵀ λ(δ)``. It comes
-    from ``e^{Hδ/2^k}`` (``H = [[A, −G], [−Q, −Aᵀ]]`` of 1-norm ≤ 1 after scaling) and ``k`` exact
-    doublings (the Redheffer star product of the map with itself, as in the structure-preserving
-    doubling algorithm)::
-
-        A₂ = A (I + GQ)⁻¹ A,   G₂ = G + A (I + GQ)⁻¹ G Aᵀ,   Q₂ = Q + Aᵀ Q (I + GQ)⁻¹ A,
-
-    which only combine bounded, PSD quantities: no growing exponential is ever formed, so any
-    ``δ`` and any stiffness are fine. ``G`` and ``Q`` are balanced (``S → γS``) for the first step.
-    """
-    N = A.shape[0]
-    gq, gg = float(np.max(np.abs(Q))), float(np.max(np.abs(G)))
-    gamma = math.sqrt(gg / gq) if gq > 0 and gg > 0 else 1.0
-    H = np.block([[A, -G / gamma], [-Q * gamma, -A.T]])
-    k = max(0, math.ceil(math.log2(max(np.linalg.norm(H, 1) * delta, 1e-300))))
-    P = _expm_small(H * (delta / 2.0**k))
-    P22_inv = np.linalg.inv(P[N:, N:])  # ≈ I: the substep is short
-    Ad, Gd, Qd = P22_inv.T, -P[:N, N:] @ P22_inv, -P22_inv @ P[N:, :N]
-    Gd, Qd = 0.5 * (Gd + Gd.T), 0.5 * (Qd + Qd.T)
-    eye = np.eye(N)
-    for _ in range(k):
-        M = eye + Gd @ Qd
-        X = np.linalg.solve(M, Ad)
-        Y = np.linalg.solve(M, Gd)
-        Gd, Qd, Ad = Gd + Ad @ Y @ Ad.T, Qd + Ad.T @ Qd @ X, Ad @ X
-        Gd, Qd = 0.5 * (Gd + Gd.T), 0.5 * (Qd + Qd.T)
-    return Ad, Gd * gamma, Qd / gamma
-
-
-def _flow(S: np.ndarray, Ad: np.ndarray, Gd: np.ndarray, Qd: np.ndarray) -> np.ndarray:
-    """Apply the flow map: ``Q_δ + A_δᵀ S (I + G_δ S)⁻¹ A_δ`` (``S`` symmetric), symmetrized."""
-    Y = np.linalg.solve(np.eye(len(S)) + S @ Gd, S)  # = (I + S G)⁻¹ S = S (I + G S)⁻¹
-    out = Qd + Ad.T @ Y @ Ad
-    return 0.5 * (out + out.T)
-
-
-def _augment(A, G, Q, z_r, S_f, z_f):
-    """Augmented data for ``x̃ = (x, 1)``: ``Ã, G̃, Q̃, S̃_f`` with ``S̃ = [[S, −s], [−sᵀ, c]]``."""
-    n = A.shape[0]
-    At, Gt = np.zeros((n + 1, n + 1)), np.zeros((n + 1, n + 1))
-    At[:n, :n], Gt[:n, :n] = A, G
-    return At, Gt, _affine_quadratic(Q, z_r), _affine_quadratic(S_f, z_f)
-
-
-def _affine_quadratic(P: np.ndarray, z: np.ndarray | None) -> np.ndarray:
-    """``[[P, −Pz], [−zᵀP, zᵀPz]]`` so that ``x̃ᵀ(·)x̃ = (x − z)ᵀP(x − z)``."""
-    n = P.shape[0]
-    z = np.zeros(n) if z is None else z
-    out = np.empty((n + 1, n + 1))
-    out[:n, :n], out[:n, n], out[n, :n], out[n, n] = P, -P @ z, -P @ z, z @ P @ z
-    return out
-
-
-def _split(St: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
-    n = St.shape[0] - 1
-    return St[:n, :n].copy(), -St[:n, n].copy(), float(St[n, n])
-
-
-# ---------------------------------------------------------------- exact method
-def _exact(A, B, Q, R, G, S_f, z_f, z_r, t0, t_f, tau):
-    n = A.shape[0]
-    z_const = z_r if isinstance(z_r, np.ndarray) else None
-    At, Gt, Qt, Sft = _augment(A, G, Q, z_const, S_f, z_f)
-    quantum = 4.0 * float(np.spacing(max(abs(t0), abs(t_f), tau[-1])))  # times are known to ~1 ulp
-
-    @lru_cache(maxsize=256)
-    def flow_map_q(steps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        return _scattering(At, Gt, Qt, steps * quantum)
-
-    def flow_map(delta: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        return flow_map_q(round(delta / quantum))
-
-    St_grid = [Sft]
-    for j in range(1, len(tau)):
-        St_grid.append(_flow(St_grid[-1], *flow_map(float(tau[j] - tau[j - 1]))))
-
-    @lru_cache(maxsize=32)  # Radau re-evaluates the same stage times during its Newton iterations
-    def dense_aug(t: float) -> np.ndarray:
-        ta = t_f - t
-        j = max(0, int(np.searchsorted(tau, ta, side="right")) - 1)
-        delta = ta - tau[j]
-        return St_grid[j] if round(delta / quantum) == 0 else _flow(St_grid[j], *flow_map(float(delta)))
-
-    if z_r is None or z_const is not None:
-        def dense(t: float):
-            return _split(dense_aug(t))
-
-        RiBt = np.linalg.solve(R, np.hstack([B.T, np.zeros((B.shape[1], 1))]))  # R⁻¹B̃ᵀ
-
-        def trajectory(ts: np.ndarray, x0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-            # exact closed-loop transition t_a → t_b of x̃ = (x, 1): x̃_b = [I + G_δ S̃(t_b)]⁻¹ A_δ x̃_a
-            xs, us, x, t_prev = [], [], np.append(x0, 1.0), t0
-            for tb in map(float, ts):
-                St = dense_aug(tb)
-                if tb > t_prev:
-                    Ad, Gd, _ = flow_map(tb - t_prev)
-                    x = np.linalg.solve(np.eye(n + 1) + Gd @ St, Ad @ x)
-                    x[n] = 1.0
-                xs.append(x[:n].copy())
-                us.append(-RiBt @ St @ x)
-                t_prev = tb
-            return np.array(xs), np.array(us)
-
-        grid = [_split(St) for St in St_grid]
-        return grid, dense, trajectory, True, "exact Riccati flow map (Hamiltonian scattering form with doubling)"
-
-    # callable z_r: exact S(t); s and c backward with Radau, y = (s, c), τ = t_f − t
-    def rhs(ta, y):
-        S = dense_aug(t_f - ta)[:n, :n]
-        z = z_r(t_f - ta)
-        s = y[:n]
-        return np.append((A - G @ S).T @ s + Q @ z, z @ Q @ z - s @ G @ s)
-
-    def jac(ta, y):
-        S = dense_aug(t_f - ta)[:n, :n]
-        J = np.zeros((n + 1, n + 1))
-        J[:n, :n], J[n, :n] = (A - G @ S).T, -2.0 * (G @ y[:n])
-        return J
-
-    y0 = np.append(S_f @ z_f, z_f @ S_f @ z_f)
-    scale = max(1.0, float(np.max(np.abs(y0))))
-    sol = solve_ivp(rhs, (0.0, tau[-1]), y0, method="Radau", t_eval=tau, jac=jac, dense_output=True,
-                    rtol=_RTOL, atol=1e-13 * scale)
-    Y = _pad(sol.y.T, len(tau))
-    grid = [(St[:n, :n].copy(), y[:n], float(y[n])) for St, y in zip(St_grid, Y)]
-
-    def dense_cb(t: float):
-        y = sol.sol(t_f - t)
-        return dense_aug(t)[:n, :n], y[:n], float(y[n])
-
-    return grid, dense_cb, None, bool(sol.success), "exact S(t); s(t), c(t) by Radau: " + sol.message
-
-
-def _pad(Y: np.ndarray, n_t: int) -> np.ndarray:
-    if len(Y) == n_t:
-        return Y
-    return np.vstack([Y, np.full((n_t - len(Y), Y.shape[1]), np.nan)])
-
-
-# ---------------------------------------------------------------- ODE method
-def _ode(A, G, Q, S_f, z_f, z_r, t0, t_f, tau):
-    n = A.shape[0]
-    N = n + 1
-    z_const = z_r if isinstance(z_r, np.ndarray) else None
-    At, Gt, Qt, Sft = _augment(A, G, Q, z_const, S_f, z_f)
-
-    def Qt_at(ta: float) -> np.ndarray:
-        return Qt if not callable(z_r) else _affine_quadratic(Q, z_r(t_f - ta))
-
-    def rhs(ta, y):  # dS̃/dτ = ÃᵀS̃ + S̃Ã − S̃G̃S̃ + Q̃
-        S = y.reshape(N, N)
-        S = 0.5 * (S + S.T)
-        return (At.T @ S + S @ At - S @ Gt @ S + Qt_at(ta)).ravel()
-
-    eye = np.eye(N)
-
-    def jac(ta, y):  # d(rhs) = FᵀdS + dS F, F = Ã − G̃S̃; row-major vec(X Y Z) = (X ⊗ Zᵀ) vec(Y)
-        S = y.reshape(N, N)
-        FT = (At - Gt @ (0.5 * (S + S.T))).T
-        if N <= 20:
-            return np.kron(FT, eye) + np.kron(eye, FT)
-        return (sp.kron(FT, eye) + sp.kron(eye, FT)).tocsc()
-
-    scale = max(1.0, float(np.max(np.abs(Sft))), float(np.max(np.abs(Qt))))
-    sol = solve_ivp(rhs, (0.0, tau[-1]), Sft.ravel(), method="Radau", t_eval=tau, jac=jac, dense_output=True,
-                    rtol=_RTOL, atol=1e-13 * scale)
-    Y = _pad(sol.y.T, len(tau))
-    grid = []
-    for y in Y:
-        S = y.reshape(N, N)
-        grid.append(_split(0.5 * (S + S.T)))
-
-    def dense(t: float):
-        S = sol.sol(t_f - t).reshape(N, N)
-        return _split(0.5 * (S + S.T))
-
-    return grid, dense, None, bool(sol.success), "Radau on the augmented Riccati equation: " + sol.message
 
 
 # ---------------------------------------------------------------- public entry point
@@ -505,29 +294,29 @@ def finite_horizon_lq(
     Parameters
     ----------
     A : array_like, shape (n, n)
-        State matrix [1/s] of the deviation dynamics.
+        State matrix (1/s) of the deviation dynamics.
     B : array_like, shape (n, m)
-        Input matrix.
+        Input matrix (SI units).
     Q : array_like, shape (n, n)
-        Symmetric positive semidefinite state weight.
+        Symmetric positive semidefinite state weight (SI units).
     R : array_like, shape (m, m)
-        Symmetric positive definite input weight.
+        Symmetric positive definite input weight (SI units).
     S_f : array_like, shape (n, n)
-        Symmetric positive semidefinite terminal weight.
+        Symmetric positive semidefinite terminal weight (SI units).
     z_f : array_like, shape (n,)
-        Desired deviation state at ``t_f``.
+        Desired deviation state at ``t_f`` (SI units of the states).
     t_f : float
-        Final time [s]; must exceed ``t0``.
+        Final time (s); must exceed ``t0``.
     z_r : None, array_like (n,) or callable ``t -> (n,)``, optional
-        Reference deviation state during the maneuver (None = 0, Eq. 20).
+        Reference deviation state during the maneuver (SI units of the states; None = 0, Eq. 20).
     t0 : float, default 0.0
-        Initial time [s].
+        Initial time (s).
     method : {"auto", "exact", "ode"}, default "auto"
         ``"exact"``: the exact flow map of the Riccati equation (Hamiltonian exponential in
         scattering form with doubling), step by step along the grid. ``"ode"``: Radau on the
         vectorized Riccati equation (small models; a cross-check). ``"auto"``: ``"exact"``.
     grid_step : float, optional
-        Spacing [s] of the stored grid, laid backward from ``t_f`` (the first interval may be
+        Spacing (s) of the stored grid, laid backward from ``t_f`` (the first interval may be
         shorter); default ``(t_f − t0)/200``. Values between grid points are exact (``"exact"``)
         or the Radau dense output (``"ode"``).
 
@@ -548,29 +337,10 @@ def finite_horizon_lq(
     >>> round(float(lq.gain(0.0)[0, 0]), 12)
     1.0
     """
-    # -- validate
-    A = check_square("A", as_matrix("A", A))
+    A, B, Q, R, S_f, z_f, t0, t_f, method, grid_step = _validate(A, B, Q, R, S_f, z_f, t0, t_f, method, grid_step)
     n = A.shape[0]
-    if np.ndim(B) == 1 and len(B) == n:  # a single input may be given as a vector
-        B = np.reshape(B, (n, 1))
-    B = as_matrix("B", B, (n, None))
-    m = B.shape[1]
-    Q = check_symmetric_psd("Q", check_square("Q", as_matrix("Q", Q), n))
-    R = check_symmetric_pd("R", check_square("R", as_matrix("R", R), m))
-    S_f = check_symmetric_psd("S_f", check_square("S_f", as_matrix("S_f", S_f), n))
-    z_f = _vector("z_f", z_f, n)
-    t0, t_f = _time("t0", t0), _time("t_f", t_f)
-    if not t_f > t0:
-        raise ParameterError(f"`t_f` must be greater than `t0` (horizon > 0); got t_f = {t_f:g}, t0 = {t0:g}.")
-    horizon = t_f - t0
-    if grid_step is None:
-        grid_step = horizon / _DEFAULT_INTERVALS
-    grid_step = _time("grid_step", grid_step)
-    if not grid_step > 0:
-        raise ParameterError(f"`grid_step` must be positive [s]; got {grid_step:g}.")
-    if method not in _METHODS:
-        raise ParameterError(f"`method` must be one of {_METHODS}; got {method!r}.")
     z_ref = _reference(z_r, n, t0, t_f)
+    horizon = t_f - t0
 
     # -- grid in backward time τ = t_f − t: 0, h, 2h, ..., horizon
     n_int = max(1, math.ceil(horizon / grid_step - 1e-9))
@@ -580,12 +350,8 @@ def finite_horizon_lq(
 
     G = B @ np.linalg.solve(R, B.T)
     G = 0.5 * (G + G.T)
-    if method in ("auto", "exact"):
-        used = "exact"
-        grid, dense, trajectory, ok, msg = _exact(A, B, Q, R, G, S_f, z_f, z_ref, t0, t_f, tau)
-    else:
-        used = "ode"
-        grid, dense, trajectory, ok, msg = _ode(A, G, Q, S_f, z_f, z_ref, t0, t_f, tau)
+    used = "ode" if method == "ode" else "exact"
+    grid, dense, trajectory, ok, msg = solve_riccati_flow(used, A, B, Q, R, G, S_f, z_f, z_ref, t0, t_f, tau)
 
     grid = grid[::-1]  # ascending time
     S_grid = np.array([g[0] for g in grid])
@@ -595,16 +361,16 @@ def finite_horizon_lq(
     t_grid = (t_f - tau)[::-1]
     t_grid[0], t_grid[-1] = t0, t_f
     return FiniteHorizonLQ(
-        t=_readonly(t_grid),
-        S_grid=_readonly(S_grid),
-        s_grid=_readonly(s_grid),
-        c_grid=_readonly(c_grid),
-        K_grid=_readonly(np.einsum("mi,tij->tmj", RiB, S_grid)),
-        k_grid=_readonly(s_grid @ RiB.T),
+        t=readonly(t_grid),
+        S_grid=readonly(S_grid),
+        s_grid=readonly(s_grid),
+        c_grid=readonly(c_grid),
+        K_grid=readonly(np.einsum("mi,tij->tmj", RiB, S_grid)),
+        k_grid=readonly(s_grid @ RiB.T),
         method=used,
         success=ok,
         message=msg,
-        A=_readonly(A), B=_readonly(B), Q=_readonly(Q), R=_readonly(R), S_f=_readonly(S_f), z_f=_readonly(z_f),
+        A=readonly(A), B=readonly(B), Q=readonly(Q), R=readonly(R), S_f=readonly(S_f), z_f=readonly(z_f),
         t0=t0, t_f=t_f,
         z_r=z_ref,
         _dense=dense,
@@ -618,12 +384,16 @@ class PolynomialTrackingLQ:
 
     Attributes
     ----------
-    t : ndarray (n_t,)
-    K_grid : ndarray (n_t, m, n)
-    k_grid : ndarray (n_t, m)
-        Feedforward including the reference: ``k(t) = k_aug(t) − K_w(t) w(t)``.
+    t : ndarray, shape (n_t,)
+        Ascending grid on ``[t0, t_f]`` (s).
+    K_grid : ndarray, shape (n_t, m, n)
+        Feedback gain on the original state (SI units).
+    k_grid : ndarray, shape (n_t, m)
+        Feedforward including the reference: ``k(t) = k_aug(t) − K_w(t) w(t)`` (SI units of the inputs).
     augmented : FiniteHorizonLQ
         The LQ problem on the state augmented with the reference generator ``w = (1, τ, …, τ^d)``.
+    n : int
+        Number of original states (the first ``n`` of the augmented state).
     """
 
     t: np.ndarray
@@ -633,21 +403,30 @@ class PolynomialTrackingLQ:
     n: int
 
     def cost(self, x0: ArrayLike) -> float:
-        """Optimal cost from the initial deviation `x0`."""
+        """Optimal cost from the initial deviation `x0`.
+
+        Parameters
+        ----------
+        x0 : array_like, shape (n,)
+            Initial deviation of the original state at ``t0`` (SI units of the states).
+        """
         w0 = np.zeros(self.augmented.A.shape[0] - self.n)
         w0[0] = 1.0
-        return self.augmented.cost(np.concatenate([np.asarray(x0, dtype=float).ravel(), w0]))
+        return self.augmented.cost(np.concatenate([as_vector("x0", x0, self.n), w0]))
 
     @property
     def method(self) -> str:
+        """The method of the augmented solve (``"exact"``)."""
         return self.augmented.method
 
     @property
     def success(self) -> bool:
+        """Whether the augmented solve succeeded."""
         return self.augmented.success
 
     @property
     def message(self) -> str:
+        """The augmented solve's report."""
         return self.augmented.message
 
 
@@ -661,33 +440,57 @@ def polynomial_tracking_lq(A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLik
 
     Parameters
     ----------
-    A, B, Q, R, S_f, z_f, t_f, t0, grid_step
-        As in :func:`finite_horizon_lq`.
+    A : array_like, shape (n, n)
+        The deviation dynamics' state matrix (1/s), as in :func:`finite_horizon_lq`.
+    B : array_like, shape (n, m)
+        Its input matrix (SI units).
+    Q : array_like, shape (n, n)
+        The state weight (SI units, symmetric PSD), applied to ``x − z_r``.
+    R : array_like, shape (m, m)
+        The input weight (SI units, symmetric PD).
+    S_f : array_like, shape (n, n)
+        The terminal weight (SI units, symmetric PSD).
+    z_f : array_like, shape (n,)
+        The target deviation at ``t_f`` (SI units of the states).
+    t_f : float
+        The final time (s), > ``t0``.
     z_r_coeffs : array_like, shape (d + 1, n)
-        Row i is the vector coefficient c_i of τ^i (e.g. a smoothstep: c_2 = 3 z_f, c_3 = −2 z_f).
+        Row i is the vector coefficient c_i of τ^i (SI units of the states; e.g. a smoothstep:
+        c_2 = 3 z_f, c_3 = −2 z_f).
+    t0 : float, default 0.0
+        Initial time (s).
+    grid_step : float, optional
+        Spacing of the stored grid (s); default ``(t_f − t0)/200``.
+
+    Returns
+    -------
+    PolynomialTrackingLQ
+        The law on the original state and the augmented solution.
+
+    Raises
+    ------
+    ShapeError, ParameterError
+        As :func:`finite_horizon_lq`, and for ``z_r_coeffs`` of the wrong shape or not finite.
     """
-    A_ = np.asarray(A, dtype=float)
+    A_, B_, Q_, R_, S_f_, z_f_, t0, t_f, _, grid_step = _validate(A, B, Q, R, S_f, z_f, t0, t_f, "exact", grid_step)
     n = A_.shape[0]
-    C = np.asarray(z_r_coeffs, dtype=float)
-    if C.ndim != 2 or C.shape[1] != n or C.shape[0] < 1:
+    C = as_matrix("z_r_coeffs", z_r_coeffs)
+    if C.shape[1] != n or C.shape[0] < 1:
         raise ShapeError(f"`z_r_coeffs` must have shape (d + 1, {n}); got {C.shape}.")
-    horizon = float(t_f) - float(t0)
-    if not horizon > 0:
-        raise ParameterError(f"`t_f` must exceed `t0`; got t0={t0!r}, t_f={t_f!r}.")
+    horizon = t_f - t0
     d1 = C.shape[0]
     Aw = np.zeros((d1, d1))
     for i in range(1, d1):
         Aw[i, i - 1] = i / horizon
-    Q_ = np.asarray(Q, dtype=float)
     Ct = C.T  # (n, d+1): z_r = Ct @ w
     Qx = np.block([[Q_, -Q_ @ Ct], [-(Q_ @ Ct).T, Ct.T @ Q_ @ Ct]])
     Qx = 0.5 * (Qx + Qx.T)
     Ax = np.block([[A_, np.zeros((n, d1))], [np.zeros((d1, n)), Aw]])
-    Bx = np.vstack([np.asarray(B, dtype=float), np.zeros((d1, np.asarray(B).shape[1]))])
+    Bx = np.vstack([B_, np.zeros((d1, B_.shape[1]))])
     Sfx = np.zeros((n + d1, n + d1))
-    Sfx[:n, :n] = np.asarray(S_f, dtype=float)
-    zfx = np.concatenate([np.asarray(z_f, dtype=float).ravel(), np.zeros(d1)])
-    aug = finite_horizon_lq(Ax, Bx, Qx, R, S_f=Sfx, z_f=zfx, t_f=t_f, t0=t0, grid_step=grid_step)
+    Sfx[:n, :n] = S_f_
+    zfx = np.concatenate([z_f_, np.zeros(d1)])
+    aug = finite_horizon_lq(Ax, Bx, Qx, R_, S_f=Sfx, z_f=zfx, t_f=t_f, t0=t0, grid_step=grid_step)
     tau = (aug.t - t0) / horizon
     W = tau[:, None] ** np.arange(d1)[None, :]
     K = aug.K_grid[:, :, :n]
