@@ -42,7 +42,8 @@ import casadi as ca
 import numpy as np
 import scipy.linalg
 
-from tether_ocp.mpc import LinearMPC, discretize_zoh
+from tether_ocp.discretize import discretize_zoh
+from tether_ocp.mpc import LinearMPC
 
 HORIZONS = (20, 50, 100)
 EPS_SWEEP = (1e-3, 1e-4, 3e-5, 1e-5)  # eps_abs = eps_rel; 1e-3 is OSQP's default

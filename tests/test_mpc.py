@@ -11,6 +11,7 @@ import scipy.linalg
 
 from tether_ocp.errors import ControlDesignError, ParameterError, ShapeError
 from tether_ocp.mpc import LinearMPC, MPCStep, discretize_cost, discretize_zoh
+from tether_ocp.shrinking_mpc import TIGHT_ACCURACY, ShrinkingHorizonMPC
 
 # OSQP settings for "exact" comparisons: ADMM to 1e-8 (below ~1e-9 ADMM can stall on round-off)
 # followed by polishing (an active-set KKT solve with iterative refinement). On the LQ problems
@@ -225,37 +226,31 @@ def test_osqp_agrees_with_ipopt_on_constrained_tracking():
 
 
 # ---------------------------------------------------------------- warm start, vectors only
-class _RecordingSolver:
-    """Stands in for the compiled OSQP solver object of a `_QP`: forwards the per-solve calls and
-    records which vectors each update passes; any other attribute (matrix or rho update, settings,
-    setup) fails the test."""
+class _PublicOnly:
+    """Stands in for the `osqp.OSQP` object of a `_mpc_qp.QP` after setup: forwards the public per-solve
+    methods and records which vectors each `update` passes; any other attribute (the compiled
+    `_solver`, a matrix or rho update, settings, setup) fails the test."""
 
-    def __init__(self, ext, calls):
-        self._ext, self._calls = ext, calls
+    def __init__(self, solver, calls):
+        self._osqp, self._calls = solver, calls
 
-    def update_data_vec(self, q=None, l=None, u=None):
-        self._calls.append(sorted(k for k, v in dict(q=q, l=l, u=u).items() if v is not None))
-        return self._ext.update_data_vec(q=q, l=l, u=u)
+    def update(self, **kw):
+        self._calls.append(sorted(kw))
+        return self._osqp.update(**kw)
 
-    def warm_start(self, x, y):
-        return self._ext.warm_start(x, y)
+    def warm_start(self, x=None, y=None):
+        return self._osqp.warm_start(x=x, y=y)
 
-    def solve(self):
-        return self._ext.solve()
-
-    @property
-    def info(self):
-        return self._ext.info
-
-    @property
-    def solution(self):
-        return self._ext.solution
+    def solve(self, raise_error=None):
+        assert raise_error is False  # explicit: no deprecation warning, failures reported by status
+        return self._osqp.solve(raise_error=False)
 
     def __getattr__(self, name):
-        pytest.fail(f"OSQP solver `{name}` used per step")
+        pytest.fail(f"OSQP `{name}` used per step")
 
 
-def test_warm_start_reuses_solver_and_updates_only_vectors(monkeypatch):
+def test_warm_start_reuses_solver_and_updates_only_vectors():
+    """Per step only OSQP's public update (vectors only), warm_start and solve are called."""
     A, B, Q, R, x_eq, u_eq, bounds, x, H = constrained_case(H=20)
     mpc = LinearMPC(A, B, Q, R, dt=0.2, horizon=H, x_eq=x_eq, u_eq=u_eq, **bounds, eps_abs=1e-5, eps_rel=1e-5,
                     warm_start="previous")
@@ -263,10 +258,7 @@ def test_warm_start_reuses_solver_and_updates_only_vectors(monkeypatch):
     solvers = [qp.solver for qp in qps]
     calls = []
     for qp in qps:
-        assert qp.ext is not None  # the direct path to the compiled solver is available with this osqp
-        qp.ext = _RecordingSolver(qp.ext, calls)
-        for name in ("update", "setup", "update_settings"):  # the wrapper is not used per step either
-            monkeypatch.setattr(qp.solver, name, lambda *a, _n=name, **k: pytest.fail(f"OSQP.{_n} called per step"))
+        qp.solver = _PublicOnly(qp.solver, calls)
     first, second = mpc.step(x), mpc.step(x)
     assert first.success and second.success
     assert second.iterations < first.iterations / 5  # started at the solution: one or two termination checks
@@ -274,26 +266,29 @@ def test_warm_start_reuses_solver_and_updates_only_vectors(monkeypatch):
     n_before_ref = len(calls)
     mpc.step(x, x_ref=x_eq + 0.1)
     mpc.step(x)
-    assert [qp.solver for qp in qps] == solvers
+    assert [qp.solver._osqp for qp in qps] == solvers
     assert calls and all(set(c) <= {"q", "l", "u"} for c in calls)  # no Px/Ax: the factorization is kept
     assert all(c == ["l", "u"] for c in calls[:n_before_ref])  # q passed only when it changes
     assert any("q" in c for c in calls[n_before_ref:])
 
 
-def test_public_osqp_api_fallback_gives_the_same_steps():
-    """Without the compiled solver object (another osqp version), the wrapper's update/solve are used."""
+def test_from_linear_system_is_the_raw_matrix_controller():
+    """`LinearMPC.from_linear_system(lin, ...)` equals the raw-matrix form on lin's matrices and operating point."""
+    from types import SimpleNamespace
+
     A, B, Q, R, x_eq, u_eq, bounds, x, H = constrained_case(H=15)
-    fast = LinearMPC(A, B, Q, R, dt=0.2, horizon=H, x_eq=x_eq, u_eq=u_eq, **bounds)
-    slow = LinearMPC(A, B, Q, R, dt=0.2, horizon=H, x_eq=x_eq, u_eq=u_eq, **bounds)
-    for qp in (slow._relaxed, slow._full):
-        qp.ext = None
-    for k in range(25):
-        ref = x_eq + 0.05 if k in (10, 11) else None
-        a, b = fast.step(x, x_ref=ref), slow.step(x, x_ref=ref)
+    lin = SimpleNamespace(A=A, B=B, x_eq=x_eq, u_eq=u_eq, state_names=tuple(f"x{i}" for i in range(4)),
+                          input_names=("u0", "u1"))
+    raw = LinearMPC(A, B, Q, R, dt=0.2, horizon=H, x_eq=x_eq, u_eq=u_eq, **bounds)
+    wrapped = LinearMPC.from_linear_system(lin, Q, R, dt=0.2, horizon=H, **bounds)
+    assert wrapped.state_names == lin.state_names and wrapped.input_names == ("u0", "u1") and raw.state_names is None
+    for _ in range(10):
+        a, b = raw.step(x), wrapped.step(x)
         assert (a.success, a.status, a.iterations, a.state_constrained) == (b.success, b.status, b.iterations, b.state_constrained)
         np.testing.assert_array_equal(a.predicted_u, b.predicted_u)
-        assert a.cost == b.cost
-        x = fast.Ad @ (x - x_eq) + fast.Bd @ (a.u - u_eq) + x_eq
+        x = raw.Ad @ (x - x_eq) + raw.Bd @ (a.u - u_eq) + x_eq
+    with pytest.raises(ParameterError, match=r"`x_eq` comes from `lin`"):
+        LinearMPC.from_linear_system(lin, Q, R, dt=0.2, horizon=H, x_eq=x_eq)
 
 
 @pytest.mark.parametrize("cross", [False, True])
@@ -479,12 +474,12 @@ def make(**changes):
         (dict(terminal="lqr"), ParameterError, r"`terminal` must be 'riccati' or an \(n, n\) matrix; got 'lqr'"),
         (dict(terminal=-np.eye(2)), ParameterError, r"`terminal` must be positive semidefinite"),
         (dict(terminal=np.eye(3)), ShapeError, r"`terminal` must have shape \(2, 2\)"),
-        (dict(eps_abs=-1.0), ParameterError, r"`eps_abs` must be a finite number >= 0; got -1.0"),
+        (dict(eps_abs=-1.0), ParameterError, r"`eps_abs` must be a non-negative finite number; got -1.0"),
         (dict(eps_abs=0.0, eps_rel=0.0), ParameterError, r"must not both be 0"),
         (dict(max_iter=0), ParameterError, r"`max_iter` must be an integer >= 1"),
         (dict(polish="yes"), ParameterError, r"`polish` must be a bool"),
         (dict(reference=3), ParameterError, r"`reference` must be a callable"),
-        (dict(warm_start="cold"), ParameterError, r"`warm_start` must be 'shift' or 'previous'; got 'cold'"),
+        (dict(warm_start="cold"), ParameterError, r"`warm_start` must be one of 'shift', 'previous'; got 'cold'"),
     ],
 )
 def test_bad_arguments_raise(changes, error, match):
@@ -518,6 +513,39 @@ def test_bad_step_arguments_raise(call, error, match):
 def test_discretization_checks(fn):
     with pytest.raises(ParameterError, match=r"`dt` must be a positive|`R` must be positive"):
         fn()
+
+
+# ---------------------------------------------------------------- shrinking horizon
+def test_shrinking_horizon_mpc_first_move_is_the_full_horizon_mpc():
+    """At t = 0 the shrinking-horizon MPC is a LinearMPC over the whole maneuver with the sampled
+    weights, terminal S_f and the target x_eq + z_f at the last stage; later the horizon shrinks to
+    the remaining samples and the input bounds hold."""
+    from types import SimpleNamespace
+
+    A, B, Q, R, x_eq, u_eq, bounds, x, _ = constrained_case()
+    lin = SimpleNamespace(A=A, B=B)
+    S_f, z_f, t_f, dt = 50.0 * np.eye(4), np.array([0.3, 0.0, -0.2, 0.0]), 3.0, 0.2
+    limits = SimpleNamespace(u_min=np.array(bounds["u_min"]), u_max=np.array(bounds["u_max"]))
+    x_min = np.array(bounds["x_min"])
+    mpc = ShrinkingHorizonMPC(lin, Q, R, S_f, z_f, (x_eq, u_eq), t_f, dt, limits, x_min)
+    assert mpc.n_steps == 15 and mpc.sample_time == dt
+    u0 = mpc(0.0, x)
+    Qd, Rd, Nd = discretize_cost(A, B, Q + 1e-9 * np.eye(4), R, dt)
+    full = LinearMPC(A, B, Qd, Rd, N=Nd, dt=dt, horizon=15, x_eq=x_eq, u_eq=u_eq, terminal=S_f, x_min=x_min,
+                     u_min=limits.u_min, u_max=limits.u_max, **TIGHT_ACCURACY)
+    x_ref = np.tile(x_eq, (16, 1))
+    x_ref[-1] += z_f
+    ref = full.step(x, x_ref)
+    assert ref.success and mpc.steps[0].success
+    np.testing.assert_array_equal(u0, ref.u)
+    assert mpc.steps[0].cost == ref.cost
+    for k in range(1, 20):  # past t_f the last one-move controller is reused
+        x = full.Ad @ (x - x_eq) + full.Bd @ (u0 - u_eq) + x_eq
+        u0 = mpc(k * dt, x)
+        assert np.all(u0 >= limits.u_min - 1e-9) and np.all(u0 <= limits.u_max + 1e-9)
+    assert [s.predicted_u.shape[0] for s in mpc.steps] == [*range(15, 0, -1), 1, 1, 1, 1, 1]
+    assert mpc.setup_time > 0 and all(set(mpc.active(s)) <= {"control_bounds", "slack"} for s in mpc.steps)
+    assert "control_bounds" in mpc.active(mpc.steps[0])  # the kick saturates the first move
 
 
 # ---------------------------------------------------------------- on the package's tether model
