@@ -12,7 +12,7 @@ over the stages), and fatrop with the NLP's functions JIT-compiled by the C comp
 the compilation). The cost column shows which optimum each reaches (the problem is nonconvex: at N = 50
 fatrop finds a lower local optimum than Ipopt, at N = 100 the two agree to 2e-5).
 Target (issue 6): N = 100 in <= 2 s of solver wall time.
-Run: python bench/ocp.py [--quick] [--step S] [--solver ipopt|fatrop|fatrop-jit|all] [--hessian exact|gauss-newton]
+Run: python bench/ocp.py [--quick] [--step S] [--solver ipopt|fatrop|fatrop-jit|all] [--hessian exact|limited-memory]
      [--integrator collocation|exponential|rk4]
 """
 
@@ -27,7 +27,7 @@ import numpy as np  # noqa: E402
 
 from tether_ocp import TimeVaryingFeedback, bryson, build_model, find_equilibrium, finite_horizon_lq, linearize, paper_1994, simulate
 from tether_ocp import SolverError
-from tether_ocp.ocp import ControlBounds, OCPSpec, TetherSlack, solve_ocp
+from tether_ocp.ocp import ControlBounds, OCPOptions, OCPSpec, TetherSlack, solve_ocp
 from tether_ocp.weights import TERMINAL_LIMITS, max_control_vector, max_state_vector
 
 TERMINAL = TERMINAL_LIMITS
@@ -37,7 +37,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="N = 50 only")
     ap.add_argument("--step", type=float, default=20.0, help="integration step, s (default 20)")
-    ap.add_argument("--hessian", default="exact", choices=("exact", "gauss-newton", "limited-memory"))
+    ap.add_argument("--hessian", default="exact", choices=("exact", "limited-memory"))
     ap.add_argument("--integrator", default="collocation", choices=("collocation", "exponential", "rk4"))
     ap.add_argument("--solver", default="all", choices=("ipopt", "fatrop", "fatrop-jit", "all"))
     args = ap.parse_args()
@@ -65,10 +65,12 @@ def main() -> None:
         nodes = np.linspace(0.0, t_f, N + 1)
         warm = simulate(m, eq.x, t_f, TimeVaryingFeedback(lq.t, lq.K_grid, lq.k_grid, eq.x, eq.u), t_eval=nodes)
         sub = max(1, int(round(t_f / N / args.step)))
-        spec = OCPSpec(t_f=t_f, N=N, x0=eq.x, x_eq=eq.x, u_eq=eq.u, Q=1e-3 * Qb, R=R, S_f=S_f, z_f=z_f, substeps=sub, max_iter=300,
+        opts = OCPOptions(integrator=integ, substeps=sub, hessian=args.hessian, solver=cfg.split("-")[0], jit=cfg.endswith("-jit"),
+                          max_iter=300)
+        spec = OCPSpec(t_f=t_f, N=N, x0=eq.x, x_eq=eq.x, u_eq=eq.u, Q=1e-3 * Qb, R=R, S_f=S_f, z_f=z_f,
                        constraints=(ControlBounds(-np.full(3, bound), np.full(3, bound)), TetherSlack()),
                        state_scale=max_state_vector(m, eq.x), control_scale=max_control_vector(m), warm_start=(warm.x, warm.u_applied[:-1]),
-                       integrator=integ, hessian=args.hessian, solver=cfg.split("-")[0], jit=cfg.endswith("-jit"))
+                       options=opts)
         try:
             r = solve_ocp(m, spec)
         except SolverError as err:  # jit without a C compiler

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from tether_ocp import ParameterError, SolverError, bryson, finite_horizon_lq, linearize
-from tether_ocp.ocp import ControlBounds, OCPSpec, TensionBounds, TerminalTarget, TetherSlack, solve_ocp
+from tether_ocp.ocp import ControlBounds, OCPOptions, OCPSpec, TensionBounds, TerminalTarget, TetherSlack, solve_ocp
 from tether_ocp.weights import TERMINAL_LIMITS, max_control_vector, max_state_vector
 
 from conftest import model_and_equilibrium
@@ -102,12 +102,12 @@ def test_bad_specifications():
         solve_ocp(lin, _spec(m, eq, Q, R, S_f, z_f, t_f, 10, constraints=(ControlBounds(np.ones(3), -np.ones(3)),)))
     with pytest.raises(ParameterError, match="model"):
         solve_ocp("model", _spec(m, eq, Q, R, S_f, z_f, t_f, 10))
-    with pytest.raises(ParameterError, match=r"spec.solver.*'ipopt' or 'fatrop'"):
+    with pytest.raises(ParameterError, match=r"spec.solver.*'ipopt', 'fatrop'"):
         solve_ocp(lin, _spec(m, eq, Q, R, S_f, z_f, t_f, 10, solver="snopt"))
     with pytest.raises(ParameterError, match=r"spec.integrator.*solver 'fatrop'"):
         solve_ocp(lin, _spec(m, eq, Q, R, S_f, z_f, t_f, 10, solver="fatrop", integrator="rk4"))
     with pytest.raises(ParameterError, match=r"spec.hessian.*'exact' with solver 'fatrop'"):
-        solve_ocp(lin, _spec(m, eq, Q, R, S_f, z_f, t_f, 10, solver="fatrop", hessian="gauss-newton"))
+        solve_ocp(lin, _spec(m, eq, Q, R, S_f, z_f, t_f, 10, solver="fatrop", hessian="limited-memory"))
     with pytest.raises(ParameterError, match=r"spec.integrator"):
         solve_ocp(lin, _spec(m, eq, Q, R, S_f, z_f, t_f, 10, integrator="euler"))
 
@@ -212,7 +212,8 @@ def test_exponential_collocation_is_the_exact_zero_order_hold_on_a_linear_model(
     # interpolation reproduces exactly; so the nodes must match the matrix-exponential ZOH discretization
     from scipy.linalg import expm
 
-    from tether_ocp.ocp import integrate_controls, phi_functions
+    from tether_ocp.discretize import phi_functions
+    from tether_ocp.ocp import integrate_controls
 
     m, eq, lin, Q, R, S_f, z_f, t_f = _problem(t_f=400.0)
     N, h = 8, 50.0
@@ -261,7 +262,8 @@ def test_initial_stage_values_solve_each_intervals_collocation_equations():
     # the initial guess: per interval, stage values from the warm-start node under its control (no chaining);
     # the collocation residuals Ipopt / fatrop start from are then zero, where the linear interpolation of the
     # nodes leaves them of order one (the 18 s pitch mode within a 20 s step)
-    from tether_ocp.ocp import _interval, _stage_guess
+    from tether_ocp.ocp.integrators import _interval
+    from tether_ocp.ocp.solve import _stage_guess
 
     m, eq, lin, Q, R, S_f, z_f, t_f = _problem()
     N, h = 6, 20.0
@@ -284,7 +286,7 @@ def test_initial_stage_values_solve_each_intervals_collocation_equations():
 
 
 def test_fatrop_stage_order_is_a_permutation_by_stage():
-    from tether_ocp.ocp import _variable_order
+    from tether_ocp.ocp.transcription import _variable_order
 
     nx, nu, N, n_in = 3, 2, 4, 2
     pos = _variable_order("fatrop", nx, nu, N, n_in)
@@ -327,15 +329,49 @@ def test_gauss_legendre_coefficients_integrate_and_differentiate_polynomials_exa
         gauss_legendre(0)
 
 
-def test_gauss_newton_hessian_equals_the_exact_one_on_the_linear_model():
-    # with linear dynamics the constraints have no curvature: both Hessians are the same matrix, so the
-    # solutions agree to solver tolerance
+def test_gauss_newton_hessian_was_removed():
+    # it cycled on this problem (README); asking for it says so
     m, eq, lin, Q, R, S_f, z_f, t_f = _problem()
-    exact = solve_ocp(lin, _spec(m, eq, Q, R, S_f, z_f, t_f, 40))
-    gn = solve_ocp(lin, _spec(m, eq, Q, R, S_f, z_f, t_f, 40, hessian="gauss-newton"))
-    assert exact.success and gn.success
-    assert gn.cost == pytest.approx(exact.cost, rel=1e-7)
-    np.testing.assert_allclose(gn.u, exact.u, atol=1e-6 * np.max(np.abs(exact.u - eq.u)))
+    with pytest.raises(ParameterError, match="gauss-newton.*removed.*cycles"):
+        _spec(m, eq, Q, R, S_f, z_f, t_f, 40, hessian="gauss-newton")
+    with pytest.raises(ParameterError, match="gauss-newton.*removed"):
+        OCPOptions(hessian="gauss-newton")
+
+
+def test_options_forward_and_results_are_typed():
+    # the earlier flat keywords fill OCPSpec.options and read back; N may be a numpy integer; the result's
+    # typed reports, the earlier activity dicts and the Trajectory agree
+    from dataclasses import replace
+
+    from tether_ocp.ocp import ConstraintReport
+    from tether_ocp.trajectory import Trajectory
+
+    m, eq, lin, Q, R, S_f, z_f, t_f = _problem()
+    bound = np.radians(2.0)
+    cons = (ControlBounds(-np.full(3, bound), np.full(3, bound)),)
+    old = _spec(m, eq, Q, R, S_f, z_f, t_f, np.int64(20), substeps=1, max_iter=77, integrator="collocation", constraints=cons)
+    new = replace(old, options=OCPOptions(substeps=1, max_iter=77))  # the earlier keywords, given, override `options`
+    assert old.options == new.options and old.max_iter == 77 and old.substeps == 1 and old.integrator == "collocation"
+    assert isinstance(old.N, int) and replace(old, max_iter=5).options.max_iter == 5
+    with pytest.raises(AttributeError):
+        old.no_such_option
+    with pytest.raises(ParameterError, match="spec.substeps"):
+        OCPOptions(substeps=0)
+    with pytest.raises(ParameterError, match="spec.jit"):
+        OCPOptions(jit=1)
+    r1, r2 = solve_ocp(lin, old), solve_ocp(lin, new)
+    assert r1.success and r1.cost == r2.cost and r1.iterations == r2.iterations
+    rep = r1.constraints["control_bounds"]
+    assert isinstance(rep, ConstraintReport) and rep.n_active > 0 and rep.n_total == 20 * m.nu
+    assert r1.activity == [r.as_dict() for r in r1.reports] and r1.activity[0]["active_times_s"] == list(rep.active_times_s)
+    tr = r1.trajectory
+    assert isinstance(tr, Trajectory) and tr.n_t == 21 and tr.state_names == tuple(m.state_names)
+    np.testing.assert_array_equal(tr.u[:-1], r1.u)
+    np.testing.assert_array_equal(tr.u[-1], r1.u[-1])
+    with pytest.raises(ParameterError, match="spec.x0"):
+        solve_ocp(lin, replace(old, x0=np.full(m.nx, np.nan)))
+    with pytest.raises(ParameterError, match="warm_start"):
+        solve_ocp(lin, replace(old, warm_start=(np.zeros((3, m.nx)), np.zeros((20, m.nu)))))
 
 
 def test_collocation_and_rk4_agree_on_the_linear_optimum():

@@ -1,0 +1,433 @@
+"""The OCP's types: named constraints, the problem (:class:`OCPSpec`), the solver settings
+(:class:`OCPOptions`) and the result (:class:`OCPResult` with typed :class:`ConstraintReport` s).
+
+In: numbers and arrays (SI units) describing the problem and how to solve it. Out: validated, frozen
+values; :func:`check_spec` checks a spec against a model's sizes and names before any work is done.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field, fields, replace
+from typing import Literal, Sequence
+
+import casadi as ca
+import numpy as np
+
+from ..errors import ParameterError, SolverError
+from ..trajectory import Trajectory
+from ..validation import as_bool, as_float, as_int, as_matrix, as_vector, check_bounds, check_choice
+
+__all__ = ["ControlBounds", "TetherSlack", "TensionBounds", "TerminalTarget", "Constraint", "OCPOptions", "OCPSpec",
+           "ConstraintReport", "OCPResult", "check_spec"]
+
+
+@dataclass(frozen=True)
+class ControlBounds:
+    """u_min <= u <= u_max on every interval. Name: "control_bounds".
+
+    Attributes
+    ----------
+    u_min, u_max : ndarray, shape (nu,)
+        Absolute input bounds (SI: rad for deflections, N for thrust, N m for torques); ±inf for none.
+    name : str
+        Name of the constraint in the reports.
+    """
+
+    u_min: np.ndarray
+    u_max: np.ndarray
+    name: str = "control_bounds"
+
+
+@dataclass(frozen=True)
+class TetherSlack:
+    """eps_j >= 0 on every segment at the nodes. Name: "slack".
+
+    Attributes
+    ----------
+    intermediate : bool
+        Also at the integrator's interior points: every collocation point (collocation and exponential
+        collocation) or every RK4 substep end (RK4), reported as ``name + "_intermediate"``.
+    name : str
+        Name of the constraint in the reports.
+    """
+
+    intermediate: bool = False
+    name: str = "slack"
+
+
+@dataclass(frozen=True)
+class TensionBounds:
+    """t_min <= EA eps_j / sigma_j <= t_max at the nodes (needs a TetherModel). Name: "tension".
+
+    Attributes
+    ----------
+    t_min, t_max : float
+        Tension bounds (N); t_max may be inf.
+    name : str
+        Name of the constraint in the reports.
+    """
+
+    t_min: float = 0.0
+    t_max: float = np.inf
+    name: str = "tension"
+
+
+@dataclass(frozen=True)
+class TerminalTarget:
+    """Hard terminal equality on the named states: x_N[name] = x_eq[name] + z_f[name]. Name: "terminal".
+
+    Attributes
+    ----------
+    states : tuple of str
+        State names (the model's).
+    name : str
+        Name of the constraint in the reports.
+    """
+
+    states: tuple[str, ...] = ("theta_1", "phi_1")
+    name: str = "terminal"
+
+
+Constraint = ControlBounds | TetherSlack | TensionBounds | TerminalTarget
+
+_GAUSS_NEWTON_REMOVED = ("`hessian='gauss-newton'` was removed: the objective-only Hessian cycles on this problem instead of "
+                         "converging (README); use 'exact' or 'limited-memory'.")
+
+
+@dataclass(frozen=True)
+class OCPOptions:
+    """How the OCP is discretized and solved (none of it changes the continuous problem).
+
+    Attributes
+    ----------
+    integrator : {"collocation", "exponential", "rk4"}
+        "collocation" (lifted Gauss–Legendre, the default), "exponential" (exponential collocation, the
+        linearization integrated exactly) or "rk4" (explicit shooting map).
+    substeps : int
+        Integration steps per interval (collocation steps, or RK4 steps), >= 1.
+    degree : int
+        Collocation points per collocation step (1..9; order 2·degree).
+    solver : {"ipopt", "fatrop"}
+        "ipopt" (MUMPS) or "fatrop" (Riccati-based; exact Hessian and a lifted integrator only).
+    hessian : {"exact", "limited-memory"}
+        "exact" (CasADi second derivatives) or "limited-memory" (Ipopt's L-BFGS). ("gauss-newton" was
+        removed: it cycles on this problem.)
+    jit : bool
+        Compile the NLP functions with the C compiler before solving (needs gcc/cc; tens of seconds more build).
+    max_iter : int
+        The solver's iteration limit.
+    tol : float
+        The solver's convergence tolerance (dimensionless, of the scaled NLP).
+    ipopt_options : dict
+        Extra Ipopt options (names without the "ipopt." prefix), applied last.
+    fatrop_options : dict
+        Extra fatrop options (e.g. {"mu_init": 1e-2}), applied last.
+    stage_guess : {"auto", "interpolate", "solve"}
+        How the collocation stage values of the initial guess are made from the warm-start nodes:
+        "interpolate" (linearly between the nodes), "solve" (each interval's collocation equations solved
+        from its warm-start node under its control, not chained), or "auto": "solve" for fatrop,
+        "interpolate" for Ipopt. Measured on maneuver 1 at N = 50 / 100 / 200: fatrop 18 / 28 / (fails)
+        iterations with "solve" against 19 / 45 / (fails); Ipopt 24 / 52 / 216 against 45 / 47 / 104.
+    warm_start_replay : bool
+        False: the warm-start node states are used as given. True: the warm-start controls are replayed
+        open loop from x0 through the OCP's own integrator (exact discretized dynamics); for controls already
+        piecewise constant on the same grid. Controls sampled from a continuous feedback law drift open loop
+        (measured on maneuver 1: 118 Ipopt iterations with replay against 32 without).
+    """
+
+    integrator: Literal["exponential", "collocation", "rk4"] = "collocation"
+    substeps: int = 10
+    degree: int = 3
+    solver: Literal["ipopt", "fatrop"] = "ipopt"
+    hessian: Literal["exact", "limited-memory"] = "exact"
+    jit: bool = False
+    max_iter: int = 500
+    tol: float = 1e-8
+    ipopt_options: dict = field(default_factory=dict)
+    fatrop_options: dict = field(default_factory=dict)
+    stage_guess: Literal["auto", "interpolate", "solve"] = "auto"
+    warm_start_replay: bool = False
+
+    def __post_init__(self) -> None:
+        if self.hessian == "gauss-newton":
+            raise ParameterError(_GAUSS_NEWTON_REMOVED)
+        check_choice("spec.integrator", self.integrator, ("exponential", "collocation", "rk4"))
+        check_choice("spec.hessian", self.hessian, ("exact", "limited-memory"))
+        check_choice("spec.solver", self.solver, ("ipopt", "fatrop"))
+        check_choice("spec.stage_guess", self.stage_guess, ("auto", "interpolate", "solve"))
+        for name, lo, hi in (("substeps", 1, None), ("degree", 1, 9), ("max_iter", 0, None)):
+            object.__setattr__(self, name, as_int(f"spec.{name}", getattr(self, name), minimum=lo, maximum=hi))
+        object.__setattr__(self, "tol", as_float("spec.tol", self.tol, positive=True))
+        for name in ("jit", "warm_start_replay"):
+            object.__setattr__(self, name, as_bool(f"spec.{name}", getattr(self, name)))
+        for name in ("ipopt_options", "fatrop_options"):
+            if not isinstance(getattr(self, name), dict):
+                raise ParameterError(f"`spec.{name}` must be a dict; got {type(getattr(self, name)).__name__}.")
+        if self.solver == "fatrop":
+            if not ca.has_nlpsol("fatrop"):
+                raise ParameterError(f"`spec.solver='fatrop'` needs CasADi's fatrop plugin, which this casadi {ca.__version__} lacks.")
+            if self.integrator == "rk4":  # measured: fatrop ran for many minutes on the RK4 NLP
+                raise ParameterError("`spec.integrator` must be 'collocation' or 'exponential' with solver 'fatrop'; got 'rk4'.")
+            if self.hessian != "exact":
+                raise ParameterError(f"`spec.hessian` must be 'exact' with solver 'fatrop'; got {self.hessian!r}.")
+
+
+_OPTION_NAMES = tuple(f.name for f in fields(OCPOptions))
+
+
+@dataclass(frozen=True, eq=False, init=False)
+class OCPSpec:
+    """The optimal control problem.
+
+    minimize ½(δx_N − z_f)ᵀ S_f (δx_N − z_f) + ½ ∫ (δx − z_r)ᵀ Q (δx − z_r) + δuᵀ R δu dt, δx = x − x_eq, δu = u − u_eq,
+    with u piecewise constant on N equal intervals of [0, t_f], x(0) = x0, and the `constraints`.
+    How it is discretized and solved is `options`; the earlier keywords (``substeps``, ``integrator``,
+    ``degree``, ``solver``, ``hessian``, ``jit``, ``max_iter``, ``tol``, ``ipopt_options``,
+    ``fatrop_options``, ``stage_guess``, ``warm_start_replay``) are still accepted, fill `options`, and
+    can be read back as attributes (``spec.integrator`` is ``spec.options.integrator``).
+
+    Attributes
+    ----------
+    t_f : float
+        Horizon (s), > 0.
+    N : int
+        Number of shooting intervals (Python or numpy integer), >= 1.
+    x0 : ndarray, shape (nx,)
+        Initial state (SI).
+    x_eq : ndarray, shape (nx,)
+        Operating point the deviations are taken from (SI).
+    u_eq : ndarray, shape (nu,)
+        Operating-point input (SI).
+    Q : ndarray, shape (nx, nx)
+        Running state weight (cost per SI unit squared per s).
+    R : ndarray, shape (nu, nu)
+        Running input weight (cost per SI unit squared per s).
+    S_f : ndarray, shape (nx, nx)
+        Terminal weight (cost per SI unit squared).
+    z_f : ndarray, shape (nx,)
+        Terminal target deviation (SI).
+    z_r : callable or None
+        t (s) -> (nx,) running reference deviation (SI), evaluated at the nodes (RK4) or the collocation points.
+    constraints : sequence of ControlBounds, TetherSlack, TensionBounds, TerminalTarget
+        The named constraints.
+    substeps, integrator, degree, solver, hessian, jit, max_iter, tol, ipopt_options, fatrop_options, stage_guess, warm_start_replay
+        Earlier keywords of :class:`OCPOptions` (see there); when given they override `options`.
+    state_scale : ndarray, shape (nx,), or None
+        Typical state deviation sizes used to scale the variables (SI); None: ones.
+    control_scale : ndarray, shape (nu,), or None
+        Typical input deviation sizes used to scale the variables (SI); None: ones.
+    warm_start : tuple (x (N+1, nx), u (N, nu)) or None
+        Initial guess of the node states and controls (SI); None: x0 and u_eq.
+    options : OCPOptions or None
+        Solver settings; None: the defaults.
+    """
+
+    t_f: float
+    N: int
+    x0: np.ndarray
+    x_eq: np.ndarray
+    u_eq: np.ndarray
+    Q: np.ndarray
+    R: np.ndarray
+    S_f: np.ndarray
+    z_f: np.ndarray
+    z_r: object = None
+    constraints: Sequence[Constraint] = ()
+    state_scale: np.ndarray | None = None
+    control_scale: np.ndarray | None = None
+    warm_start: tuple[np.ndarray, np.ndarray] | None = None
+    options: OCPOptions = field(default_factory=OCPOptions)
+
+    def __init__(self, t_f, N, x0, x_eq, u_eq, Q, R, S_f, z_f, z_r=None, constraints=(), substeps=None, state_scale=None,
+                 control_scale=None, warm_start=None, warm_start_replay=None, max_iter=None, tol=None, hessian=None,
+                 integrator=None, degree=None, ipopt_options=None, solver=None, fatrop_options=None, jit=None,
+                 stage_guess=None, options=None):
+        legacy = dict(substeps=substeps, warm_start_replay=warm_start_replay, max_iter=max_iter, tol=tol, hessian=hessian,
+                      integrator=integrator, degree=degree, ipopt_options=ipopt_options, solver=solver,
+                      fatrop_options=fatrop_options, jit=jit, stage_guess=stage_guess)
+        if options is not None and not isinstance(options, OCPOptions):
+            raise ParameterError(f"`spec.options` must be an OCPOptions or None; got {type(options).__name__}.")
+        opts = replace(options or OCPOptions(), **{k: v for k, v in legacy.items() if v is not None})
+        values = dict(t_f=as_float("spec.t_f", t_f, positive=True, unit="s"), N=as_int("spec.N", N, minimum=1), x0=x0,
+                      x_eq=x_eq, u_eq=u_eq, Q=Q, R=R, S_f=S_f, z_f=z_f, z_r=z_r, constraints=tuple(constraints),
+                      state_scale=state_scale, control_scale=control_scale, warm_start=warm_start, options=opts)
+        for k, v in values.items():
+            object.__setattr__(self, k, v)
+
+    def __getattr__(self, name):
+        if name in _OPTION_NAMES:  # the earlier flat attributes: spec.integrator, spec.max_iter, ...
+            return getattr(self.options, name)
+        raise AttributeError(f"'OCPSpec' object has no attribute {name!r}")
+
+
+def control_bounds(c: ControlBounds, nu: int) -> tuple[np.ndarray, np.ndarray]:
+    """The validated (u_min, u_max) of `c`, shape (nu,) each (±inf allowed, NaN refused, u_min <= u_max)."""
+    return check_bounds("ControlBounds.u_min", c.u_min, "ControlBounds.u_max", c.u_max, nu)
+
+
+def check_spec(spec: OCPSpec, nx: int, nu: int, state_names: Sequence[str], has_segments: bool) -> None:
+    """Raise :class:`ParameterError` unless `spec` fits a model of `nx` states and `nu` inputs.
+
+    Parameters
+    ----------
+    spec : OCPSpec
+        The problem.
+    nx, nu : int
+        The model's numbers of states and inputs.
+    state_names : sequence of str
+        The model's state names (for :class:`TerminalTarget`).
+    has_segments : bool
+        Whether the model knows its segment lengths (a TetherModel; needed by :class:`TensionBounds`).
+    """
+    for name, n in (("x0", nx), ("x_eq", nx), ("u_eq", nu), ("z_f", nx)):
+        as_vector(f"spec.{name}", getattr(spec, name), n)
+    for name, shape in (("Q", (nx, nx)), ("R", (nu, nu)), ("S_f", (nx, nx))):
+        as_matrix(f"spec.{name}", getattr(spec, name), shape)
+    for name, size in (("state_scale", nx), ("control_scale", nu)):
+        a = getattr(spec, name)
+        if a is not None and not np.all(as_vector(f"spec.{name}", a, size) > 0):
+            raise ParameterError(f"`spec.{name}` must be positive; got {a}.")
+    for c in spec.constraints:
+        if isinstance(c, ControlBounds):
+            control_bounds(c, nu)
+        elif isinstance(c, TensionBounds):
+            lo, hi = as_float("TensionBounds.t_min", c.t_min, allow_inf=True), as_float("TensionBounds.t_max", c.t_max, allow_inf=True)
+            if not lo <= hi:
+                raise ParameterError(f"`TensionBounds` must give t_min <= t_max (N); got {c.t_min} and {c.t_max}.")
+            if not has_segments:
+                raise ParameterError("`TensionBounds` needs a TetherModel (segment lengths).")
+        elif isinstance(c, TerminalTarget):
+            bad = [s for s in c.states if s not in state_names]
+            if bad:
+                raise ParameterError(f"`TerminalTarget.states` must be state names; got {bad} (states: {list(state_names)}).")
+        elif not isinstance(c, TetherSlack):
+            raise ParameterError("`spec.constraints` items must be ControlBounds, TetherSlack, TensionBounds or TerminalTarget; "
+                                 f"got {type(c).__name__}.")
+    if spec.warm_start is not None:
+        xw, uw = spec.warm_start
+        as_matrix("spec.warm_start[0] (x)", xw, (spec.N + 1, nx))
+        as_matrix("spec.warm_start[1] (u)", uw, (spec.N, nu))
+
+
+@dataclass(frozen=True)
+class ConstraintReport:
+    """How one named constraint ended up at the solver's point.
+
+    Attributes
+    ----------
+    name : str
+        The constraint's name (e.g. "control_bounds", "slack_intermediate").
+    n_active : int
+        Rows (or bounded variables) active: multiplier above 1e-8 of the largest, or within 1e-6 of a bound.
+    n_total : int
+        Rows (or bounded variables) of the constraint.
+    active_times_s : tuple of float
+        Times of the active rows (s, rounded to 1 ms), sorted, without repeats.
+    multiplier_sum : float
+        Sum of |multiplier| (cost per SI unit of the constraint).
+    max_violation : float
+        Worst violation (the constraint's SI unit).
+    """
+
+    name: str
+    n_active: int
+    n_total: int
+    active_times_s: tuple[float, ...]
+    multiplier_sum: float
+    max_violation: float
+
+    def as_dict(self) -> dict:
+        """The earlier ``activity`` entry: a dict with the same keys, `active_times_s` a list."""
+        d = asdict(self)
+        d["active_times_s"] = list(self.active_times_s)
+        return d
+
+
+@dataclass(frozen=True, eq=False)
+class OCPResult:
+    """Result of :func:`~tether_ocp.ocp.solve_ocp`.
+
+    Attributes
+    ----------
+    success : bool
+        Whether the solver converged.
+    status : str
+        Ipopt's return status (fatrop: "Solve_Succeeded", "Maximum_Iterations_Exceeded" or "fatrop_return_flag_<k>").
+    message : str
+        The status, and on failure the worst-violated or conflicting constraints.
+    iterations : int
+        Solver iterations (-1 if it stopped with an evaluation error).
+    solve_time : float
+        Solver wall time (s).
+    t : ndarray, shape (N+1,)
+        Node times (s).
+    x : ndarray, shape (N+1, nx)
+        Node states (SI).
+    u : ndarray, shape (N, nu)
+        Controls, u[k] held on [t_k, t_{k+1}) (SI).
+    cost : float
+        Optimal index value.
+    multipliers : dict of str -> ndarray
+        Each named constraint's multipliers (cost per SI unit of the constraint).
+    reports : tuple of ConstraintReport
+        Activity of each user constraint (not of dynamics, collocation, initial_state).
+    violations : dict of str -> float
+        Max violation per named constraint (its SI unit).
+    timing : dict of str -> float
+        Split between function evaluations and the solver (t_wall_*, s), build_s (NLP construction,
+        including any JIT, s) and, for fatrop, fatrop_compute_sd_time (the Riccati solves) etc.
+    state_names, input_names : tuple of str
+        The model's names, for :attr:`trajectory`.
+    state_units, input_units : tuple of str
+        The model's units (empty for a LinearSystem).
+    """
+
+    success: bool
+    status: str
+    message: str
+    iterations: int
+    solve_time: float
+    t: np.ndarray
+    x: np.ndarray
+    u: np.ndarray
+    cost: float
+    multipliers: dict
+    reports: tuple[ConstraintReport, ...]
+    violations: dict
+    timing: dict = field(default_factory=dict)
+    state_names: tuple[str, ...] = ()
+    input_names: tuple[str, ...] = ()
+    state_units: tuple[str, ...] = ()
+    input_units: tuple[str, ...] = ()
+
+    @property
+    def activity(self) -> list[dict]:
+        """The reports as the earlier list of dicts (keys name, n_active, n_total, active_times_s, multiplier_sum, max_violation)."""
+        return [r.as_dict() for r in self.reports]
+
+    @property
+    def constraints(self) -> dict[str, ConstraintReport]:
+        """The reports by constraint name."""
+        return {r.name: r for r in self.reports}
+
+    @property
+    def trajectory(self) -> Trajectory:
+        """The node states and piecewise-constant controls as a :class:`~tether_ocp.trajectory.Trajectory` (last control row repeated)."""
+        u = np.vstack([self.u, self.u[-1:]]) if len(self.u) else np.zeros((len(self.t), len(self.input_names)))
+        return Trajectory(self.t, self.x, u, self.state_names, self.input_names, self.state_units, self.input_units,
+                          success=self.success, message=self.message or self.status, wall_time=self.solve_time,
+                          info={"kind": "OCP", "status": self.status, "iterations": self.iterations, "cost": self.cost})
+
+    def check(self, tol: float = 1e-6) -> "OCPResult":
+        """Raise :class:`SolverError` naming the worst-violated constraints (or the failed status); else return self.
+
+        Parameters
+        ----------
+        tol : float
+            Largest violation accepted (the constraints' SI units).
+        """
+        worst = sorted(((v, k) for k, v in self.violations.items() if v > tol), reverse=True)
+        if worst or not self.success:
+            names = ", ".join(f"{k} (violation {v:.3g})" for v, k in worst[:3]) or "none violated"
+            raise SolverError(f"OCP not solved: solver status {self.status!r}; worst constraints: {names}.")
+        return self
