@@ -114,7 +114,7 @@ def _fast_density(atmosphere, n: int):
     import casadi as ca
 
     h = ca.MX.sym("h", n)
-    fun = ca.Function("density", [h], [atmosphere.density(h)])
+    fun = ca.Function("density", [h], [atmosphere.density_expr(h)])
     buf, trigger = fun.buffer()
     h_buf, out = np.zeros(n), np.zeros(n)
     buf.set_arg(0, memoryview(h_buf))

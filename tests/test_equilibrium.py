@@ -73,7 +73,7 @@ def test_bad_arguments():
     m, _ = model_and_equilibrium(1, "aero")
     with pytest.raises(ParameterError, match="`held` may name only positional states"):
         find_equilibrium(m, held={"v1_1": 0.0})
-    with pytest.raises(ParameterError, match="`controls` must be 'fixed' or 'free'"):
+    with pytest.raises(ParameterError, match="`controls` must be one of 'fixed', 'free'"):
         find_equilibrium(m, controls="auto")
     with pytest.raises(ParameterError, match="`model` must be a TetherModel"):
         find_equilibrium("model")

@@ -114,8 +114,7 @@ def test_mode_labels_from_eigenvectors_not_order():
     for s, rate in (("Phi", "p"), ("Psi", "r")):
         i, j = names.index(s), names.index(rate)
         A[i, j], A[j, j] = 1.0, -3.0
-    lin = LinearSystem(A=A, B=np.zeros((12, 1)), x_eq=np.zeros(12), u_eq=np.zeros(1), state_names=names, input_names=("u",),
-                       paper_scale=np.ones(12))
+    lin = LinearSystem(A=A, B=np.zeros((12, 1)), x_eq=np.zeros(12), u_eq=np.zeros(1), state_names=names, input_names=("u",))
     by_freq = {round(md.frequency, 6): md.label for md in modal_analysis(lin) if md.frequency > 0}
     assert by_freq[5.0] == "in-plane libration" and by_freq[0.1] == "out-of-plane libration"
     assert by_freq[1.0] == "tether longitudinal" and by_freq[0.01] == "pitch"
@@ -148,7 +147,7 @@ def test_controllability_names_an_uncontrollable_mode():
     B[m.idx_v(1, 2), :] = 0.0  # ... and no side force: out-of-plane / lateral lose authority partially
     B[m.idx_rates.start + 2, :] = 0.0
     B[m.idx_rates.start, :] = 0.0
-    c = controllability(LinearSystem(lin.A, B, lin.x_eq, lin.u_eq, lin.state_names, lin.input_names, lin.paper_scale))
+    c = controllability(LinearSystem(lin.A, B, lin.x_eq, lin.u_eq, lin.state_names, lin.input_names, lin.state_units, lin.input_units))
     assert not c.controllable and c.weak
     assert any(lbl in ("out-of-plane libration", "lateral (roll-yaw)") for lbl in c.weak)
 
@@ -163,8 +162,41 @@ def test_linear_response_matches_nonlinear_and_the_gap_is_second_order():
     for scale in (1.0, 0.1):
         x0 = eq.x + scale * (paper_perturbation(m, eq.x) - eq.x)
         nl = simulate(m, x0, t[-1], t_eval=t).x
-        li = simulate_linear(lin, x0 - eq.x, t)
+        li = simulate_linear(lin, x0 - eq.x, t).x
         exc = np.max(np.abs(nl - eq.x), axis=0)
         gaps.append(np.max(np.abs(nl - li), axis=0) / exc)
     assert np.max(gaps[0]) < 0.3  # one orbit at the paper's amplitude (pitch is the most nonlinear: 24 %)
     assert np.max(gaps[1]) < 0.2 * np.max(gaps[0]), (np.max(gaps[0]), np.max(gaps[1]))
+
+
+def test_simulate_linear_returns_a_trajectory_with_the_held_input():
+    from tether_ocp import Trajectory
+
+    m, eq = model_and_equilibrium(1, "aero")
+    lin = linearize(m, eq)
+    t = np.arange(0.0, 100.0 + 1e-9, 10.0)
+    du = np.array([1e-3, 0.0, -2e-3])
+    tr = simulate_linear(lin, np.zeros(m.nx), t, du)
+    assert isinstance(tr, Trajectory) and tr.x.shape == (t.size, m.nx) and tr.u.shape == (t.size, m.nu)
+    assert np.array_equal(tr.x[0], eq.x) and np.allclose(tr.u, eq.u + du, rtol=0, atol=0)
+    assert tr.state_names == m.state_names and tr.state_units == m.state_units and tr.input_units == m.input_units
+    # a constant input moves the state at rate B du at first
+    from tether_ocp.discretize import discretize_zoh
+
+    Ad, Bd = discretize_zoh(lin.A, lin.B, 10.0)
+    assert np.allclose(tr.x[2] - eq.x, Ad @ (Bd @ du) + Bd @ du, rtol=1e-12, atol=1e-15)
+
+
+def test_paper_units_and_repr():
+    from tether_ocp import paper_data
+
+    m, eq = model_and_equilibrium(1, "aero")
+    lin = linearize(m, eq)
+    A1, B1 = paper_data.to_paper_units(lin)
+    A2, B2 = lin.to_paper_units()
+    assert np.array_equal(A1, A2) and np.array_equal(B1, B2)
+    T = paper_data.paper_units_scale(m.state_units)
+    assert T[m.idx_eps(1)] == 1e-3 and T[m.idx_v(1, 3)] == 1e-3 and T[m.idx_theta(1)] == 1.0
+    assert np.array_equal(lin.normalization, T)
+    text = repr(lin)
+    assert "nx=12" in text and "nu=3" in text and len(text) < 200

@@ -214,3 +214,95 @@ def test_thrust_control_acts_in_body_axes():
     du = np.zeros(6)
     du[4] = 1.0
     assert (m.rhs(x, du) - base)[m.idx_rates.start + 1] == pytest.approx(1 / 87.0, rel=1e-9)
+
+
+# ----------------------------------------------------------------------------------------------
+# the physics pieces of tether_ocp.dynamics, each alone
+def _numeric(fun_of, *shapes):
+    """A numeric function of a CasADi piece: symbols of the given sizes in, numpy arrays out."""
+    import casadi as ca
+
+    syms = [ca.SX.sym(f"a{i}", k) for i, k in enumerate(shapes)]
+    outs = fun_of(*syms)
+    outs = outs if isinstance(outs, (tuple, list)) else (outs,)
+    f = ca.Function("piece", syms, list(outs))
+    return lambda *args: [np.array(v).squeeze() for v in f(*args)] if len(outs) > 1 else np.array(f(*args)).squeeze()
+
+
+@pytest.mark.parametrize("law", ["exact", "smooth"])
+def test_tension_law_is_zero_when_slack_and_hooke_when_taut(law):
+    from tether_ocp.dynamics import tension
+
+    EA, sigma, w = 2.0e5, 1.0e5, 1.0
+    T = _numeric(lambda e: tension(e, EA, sigma, law, w), 1)
+    if law == "exact":
+        assert T(-5.0) == 0.0 and T(0.0) == 0.0
+        assert T(30.0) == pytest.approx(EA * 30.0 / sigma, rel=1e-15)
+    else:  # softplus: positive, above the exact law, equal to it far from eps = 0
+        assert 0 < T(-5.0) < EA / sigma * 0.01 and T(0.0) == pytest.approx(EA / sigma * np.log(2.0) * w, rel=1e-14)
+        assert T(30.0) == pytest.approx(EA * 30.0 / sigma, rel=1e-12)
+
+
+def test_gravity_gradient_torque_vanishes_along_the_local_vertical():
+    from tether_ocp.dynamics import gravity_gradient
+
+    inertia, mu, r = (10.0, 20.0, 25.0), 3.986e14, 6.5e6
+    gg = _numeric(lambda rb: gravity_gradient(mu, inertia, rb), 3)
+    for axis in range(3):  # a principal axis along the local vertical: no torque
+        rb = np.zeros(3)
+        rb[axis] = r
+        assert np.allclose(gg(rb)[0], 0.0, atol=0.0)
+    M = gg(r * np.array([np.sin(0.1), 0.0, np.cos(0.1)]))[0]  # pitched by 0.1 rad: a restoring pitch torque
+    assert abs(M[1]) > 0 and M[0] == 0.0 and M[2] == 0.0
+    # MacCullagh: |M| = 3 mu / r^3 (Izz - Ixx) sin(theta) cos(theta)
+    assert abs(M[1]) == pytest.approx(3 * mu / r**3 * (25.0 - 10.0) * np.sin(0.1) * np.cos(0.1), rel=1e-12)
+
+
+def test_wind_frame_is_orthonormal_and_along_the_relative_wind():
+    import casadi as ca
+    from tether_ocp.dynamics import wind_angles
+    from tether_ocp.frames import wind_axes_in_body
+
+    def piece(vb):
+        V, alpha, beta = wind_angles(vb)
+        return ca.horzcat(*wind_axes_in_body(alpha, beta)), V
+
+    f = _numeric(piece, 3)
+    for vb in (np.array([7500.0, 30.0, -200.0]), np.array([7000.0, -500.0, 900.0])):
+        W, V = f(vb)
+        assert np.allclose(W.T @ W, np.eye(3), atol=1e-15) and np.linalg.det(W) == pytest.approx(1.0, abs=1e-15)
+        assert np.allclose(W[:, 0] * V, vb, rtol=1e-13)
+
+
+def test_segment_kinematics_length_and_frame():
+    import casadi as ca
+    from tether_ocp.dynamics import segment_kinematics
+
+    def piece(a):
+        s = segment_kinematics(a[0], a[1], a[2], a[3:6], 1e5)
+        return ca.horzcat(s.e1, s.e2, s.e3), s.r
+
+    f = _numeric(piece, 6)
+    E, r = f(np.array([0.1, 0.3, 40.0, 1.0, 2.0, 3.0]))
+    assert np.allclose(E.T @ E, np.eye(3), atol=1e-15) and np.linalg.det(E) == pytest.approx(1.0, abs=1e-15)
+    assert np.linalg.norm(r) == pytest.approx(1e5 + 40.0, rel=1e-15)
+
+
+@pytest.mark.parametrize("atm", [USStandardAtmosphere1976(1.3), "exponential"])
+def test_density_numbers_and_expressions_agree(atm):
+    import casadi as ca
+    from tether_ocp.atmosphere import ExponentialAtmosphere
+
+    atm = ExponentialAtmosphere(5e-7, 100e3, 6e3) if atm == "exponential" else atm
+    h = ca.SX.sym("h")
+    f = ca.Function("rho", [h], [atm.density_expr(h)])
+    hs = np.array([80e3, 95.5e3, 120e3])
+    assert isinstance(atm.density(100e3), float) and atm.density(hs).shape == (3,)
+    assert np.allclose(atm.density(hs), np.array(f(hs)).ravel(), rtol=1e-15, atol=0)
+
+
+def test_model_repr_is_short_and_jacobians_are_cached():
+    m, _ = model_and_equilibrium(1, "aero")
+    text = repr(m)
+    assert "n_segments=1" in text and "nx=12" in text and "'aero'" in text and len(text) < 300
+    assert m.jacobians() is m.jacobians()

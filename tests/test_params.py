@@ -122,7 +122,7 @@ def test_n_segments_rule(n):
 
 
 def test_control_kind_rule():
-    with pytest.raises(ParameterError, match=r"`control` must be one of \['aero', 'thrust'\]; got 'jets'"):
+    with pytest.raises(ParameterError, match=r"`control` must be one of 'aero', 'thrust'; got 'jets'"):
         build_model(paper_1994(), 1, "jets")
 
 

@@ -1,7 +1,9 @@
 """Atmospheric density models: altitude in metres in, density in kg/m^3 out.
 
-Two models, each a frozen dataclass whose :meth:`density` works on floats, numpy arrays and CasADi
-symbols alike (so the model's Jacobians include the density gradient exactly):
+Two models, each a frozen dataclass with two methods built on one formula (a CasADi expression), so
+that their numbers are identical: :meth:`density` for numbers (float or ndarray in, the same out)
+and :meth:`density_expr` for CasADi expressions (so the model's Jacobians include the density
+gradient exactly):
 
 * :class:`USStandardAtmosphere1976` (the default): the U.S. Standard Atmosphere, 1976
   (NOAA-S/T 76-1562 / NASA-TM-X-74335), total mass density tabulated every 1 km of geometric
@@ -18,6 +20,7 @@ import functools
 from dataclasses import dataclass
 from importlib import resources
 
+import casadi as ca
 import numpy as np
 
 from .errors import ParameterError
@@ -34,9 +37,7 @@ def _ussa1976_table() -> tuple[np.ndarray, np.ndarray]:
 
 
 @functools.cache
-def _ussa1976_log_interpolant():
-    import casadi as ca
-
+def _ussa1976_log_interpolant() -> ca.Function:
     h, rho = _ussa1976_table()
     return ca.interpolant("ussa1976_log_density", "bspline", [h], np.log(rho))
 
@@ -45,7 +46,7 @@ def _ussa1976_log_interpolant():
 class USStandardAtmosphere1976:
     """U.S. Standard Atmosphere 1976, 0–1000 km geometric altitude (cubic B-spline in log density).
 
-    Parameters
+    Attributes
     ----------
     density_scale : float
         Multiplies the tabulated density (1.0 = the standard). A perturbation handle for studies of
@@ -58,26 +59,47 @@ class USStandardAtmosphere1976:
         if not (np.isfinite(self.density_scale) and self.density_scale > 0):
             raise ParameterError(f"`density_scale` must be positive and finite; got {self.density_scale!r}.")
 
-    def density(self, h):
-        """Density (kg/m^3) at geometric altitude `h` (m); float, array or CasADi expression."""
-        import casadi as ca
+    def density_expr(self, h):
+        """Density (kg/m^3) at geometric altitude `h` (m), a CasADi expression (SX or MX).
 
-        f = _ussa1976_log_interpolant()
-        if isinstance(h, (ca.SX, ca.MX)):
-            return self.density_scale * ca.exp(f(h))
+        Parameters
+        ----------
+        h : casadi expression
+            Geometric altitude (m).
+        """
+        return self.density_scale * ca.exp(_ussa1976_log_interpolant()(h))
+
+    def density(self, h):
+        """Density (kg/m^3) at geometric altitude `h` (m), for numbers.
+
+        Parameters
+        ----------
+        h : float or ndarray
+            Geometric altitude (m).
+
+        Returns
+        -------
+        float or ndarray of the shape of `h`
+        """
         h_arr = np.asarray(h, dtype=float)
-        out = self.density_scale * np.exp(np.array(f(h_arr.ravel())).reshape(h_arr.shape))
+        out = self.density_scale * np.exp(np.array(_ussa1976_log_interpolant()(h_arr.ravel())).reshape(h_arr.shape))
         return float(out) if out.ndim == 0 else out
 
     def describe(self) -> str:
+        """One-line description for reports."""
         return f"US Standard Atmosphere 1976 (x{self.density_scale:g})"
+
+
+def _exponential_density(h, rho0: float, h0: float, H: float, exp):
+    """The one formula of :class:`ExponentialAtmosphere`, with `exp` numpy's (numbers) or CasADi's (expressions)."""
+    return rho0 * exp(-(h - h0) / H)
 
 
 @dataclass(frozen=True)
 class ExponentialAtmosphere:
     """Exponential atmosphere ``rho = rho0 * exp(-(h - h0) / H)``.
 
-    Parameters
+    Attributes
     ----------
     rho0 : float
         Density at the reference altitude, kg/m^3 (> 0).
@@ -99,16 +121,33 @@ class ExponentialAtmosphere:
         if not (np.isfinite(self.H) and self.H > 0):
             raise ParameterError(f"`H` (scale height) must be positive and finite (m); got {self.H!r}.")
 
-    def density(self, h):
-        """Density (kg/m^3) at altitude `h` (m); float, array or CasADi expression."""
-        import casadi as ca
+    def density_expr(self, h):
+        """Density (kg/m^3) at altitude `h` (m), a CasADi expression (SX or MX).
 
-        if isinstance(h, (ca.SX, ca.MX)):
-            return self.rho0 * ca.exp(-(h - self.h0) / self.H)
-        out = self.rho0 * np.exp(-(np.asarray(h, dtype=float) - self.h0) / self.H)
+        Parameters
+        ----------
+        h : casadi expression
+            Altitude (m).
+        """
+        return _exponential_density(h, self.rho0, self.h0, self.H, ca.exp)
+
+    def density(self, h):
+        """Density (kg/m^3) at altitude `h` (m), for numbers.
+
+        Parameters
+        ----------
+        h : float or ndarray
+            Altitude (m).
+
+        Returns
+        -------
+        float or ndarray of the shape of `h`
+        """
+        out = _exponential_density(np.asarray(h, dtype=float), self.rho0, self.h0, self.H, np.exp)
         return float(out) if out.ndim == 0 else out
 
     def describe(self) -> str:
+        """One-line description for reports."""
         return f"exponential (rho0={self.rho0:.4g} kg/m^3 at h0={self.h0 / 1e3:.3f} km, H={self.H / 1e3:.3f} km)"
 
 

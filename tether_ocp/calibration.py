@@ -31,12 +31,32 @@ __all__ = ["equilibrium_report", "eigen_report", "match_modes", "fit_table2", "C
 
 
 def paper_equilibrium_altitude(params: SystemParams | None = None) -> float:
-    """Altitude (m) of the paper's printed equilibrium (x = -24.55 km, z = -98.73 km) over the spherical Earth."""
+    """Altitude (m) of the paper's printed equilibrium (x = -24.55 km, z = -98.73 km) over the spherical Earth.
+
+    Parameters
+    ----------
+    params : SystemParams, optional
+        Gives the orbit (``paper_1994()`` by default).
+    """
     return paper_equilibrium_altitude_m((params or paper_1994()).orbit)
 
 
 def equilibrium_report(model: TetherModel, eq: Equilibrium) -> dict:
-    """The vehicle's equilibrium in the paper's units (km, deg) and SI where the paper gives none."""
+    """The vehicle's equilibrium in the paper's units (km, deg) and SI where the paper gives none.
+
+    Parameters
+    ----------
+    model : TetherModel
+        The model the equilibrium belongs to.
+    eq : Equilibrium
+        The equilibrium.
+
+    Returns
+    -------
+    dict
+        Position (km), tether angle (deg), stretch (km), tension (N), altitude (km), density
+        (kg/m^3), dynamic pressure (Pa), pitch (rad), residual and success.
+    """
     out = model.evaluate_outputs(eq.x, eq.u)
     pos = out["positions"][:, 0]
     return {
@@ -56,14 +76,30 @@ def equilibrium_report(model: TetherModel, eq: Equilibrium) -> dict:
 
 
 def eigen_report(modes: list[Mode]) -> list[dict]:
-    """Each mode as {mode, re, im} (one entry per conjugate pair, im >= 0)."""
+    """Each mode as {mode, re, im} (one entry per conjugate pair, im >= 0; 1/s).
+
+    Parameters
+    ----------
+    modes : list of Mode
+        From :func:`~tether_ocp.linearization.modal_analysis`.
+    """
     return [{"mode": m.label, "re": m.eigenvalue.real, "im": m.eigenvalue.imag} for m in modes]
 
 
 def match_modes(modes: list[Mode], paper: np.ndarray = TABLE2_EIGENVALUES) -> list[tuple[int, Mode]]:
     """Pair each printed eigenvalue with one of ours by minimal log-distance (Hungarian assignment).
 
-    Returns a list of (index into `paper`, our mode), in the paper's order.
+    Parameters
+    ----------
+    modes : list of Mode
+        Our modes.
+    paper : ndarray of complex
+        Printed eigenvalues (1/s), Table 2 by default.
+
+    Returns
+    -------
+    list of (int, Mode)
+        (index into `paper`, our mode), in the paper's order.
     """
     cost = np.empty((len(paper), len(modes)))
     for i, lp in enumerate(paper):
@@ -90,8 +126,11 @@ class CalibrationResult:
     residuals : dict
         Each residual by name.
     success : bool
+        The optimizer's success flag.
     message : str
+        The optimizer's message.
     evaluations : int
+        Residual evaluations used.
     """
 
     parameters: dict
@@ -104,7 +143,17 @@ class CalibrationResult:
 
 
 def table2_residuals(params: SystemParams) -> tuple[dict, TetherModel, Equilibrium, LinearSystem, list[Mode]]:
-    """Relative residuals of a parameter set against the paper's equilibrium and printed eigenvalues."""
+    """Relative residuals of a parameter set against the paper's equilibrium and printed eigenvalues.
+
+    Parameters
+    ----------
+    params : SystemParams
+        The parameter set (n = 1, aerodynamic controls).
+
+    Returns
+    -------
+    (residuals, model, equilibrium, linear system, modes)
+    """
     model = build_model(params, 1, "aero")
     eq = find_equilibrium(model)
     lin = linearize(model, eq)
@@ -131,7 +180,11 @@ def fit_table2(base: SystemParams | None = None, start: tuple[float, float, floa
         The faithful set to start from (``paper_1994()``).
     start : (rho0, H, Cm_alpha), optional
         Starting point; default: the US Standard Atmosphere 1976 density and local scale height at the
-        paper's altitude, and Table 1's Cm_alpha.
+        paper's altitude, and Table 1's Cm_alpha; rho0 (kg/m^3), H (m), Cm_alpha (1/rad).
+
+    Returns
+    -------
+    CalibrationResult
     """
     base = base or paper_1994()
     h0 = paper_equilibrium_altitude(base)

@@ -29,6 +29,7 @@ import numpy as np
 
 from .errors import ParameterError
 from .model import TetherModel
+from .validation import as_float, as_int, check_choice
 
 __all__ = ["Equilibrium", "find_equilibrium", "initial_guess"]
 
@@ -40,14 +41,19 @@ class Equilibrium:
     Attributes
     ----------
     x : ndarray (nx,)
+        State (SI units, rad).
     u : ndarray (nu,)
+        Control (rad, or N and N m).
     residual : float
         max |f(x, u)| over all rows, SI units.
     success : bool
+        True when converged.
     status : str
         ``"converged"``, ``"max_iterations"``, ``"line_search_failed"`` or ``"singular"``.
     message : str
+        What happened, for people.
     iterations : int
+        Newton iterations in all (over the continuation steps).
     held : dict
         The states held fixed (name -> value).
     """
@@ -75,7 +81,18 @@ def _newton_step(J: np.ndarray, r: np.ndarray) -> np.ndarray:
 
 
 def initial_guess(model: TetherModel) -> np.ndarray:
-    """The documented starting state of :func:`find_equilibrium` (see the module docstring)."""
+    """The documented starting state of :func:`find_equilibrium` (see the module docstring).
+
+    Parameters
+    ----------
+    model : TetherModel
+        The built model.
+
+    Returns
+    -------
+    ndarray (nx,)
+        Tilted, stretched straight tether (rad, m), body aligned, velocities and rates zero.
+    """
     p, n = model.params, model.n_segments
     nrate = p.orbit.mean_motion
     L = float(np.sum(model.sigma))
@@ -114,6 +131,7 @@ def find_equilibrium(
     Parameters
     ----------
     model : TetherModel
+        The built model.
     held : mapping of state name -> value, optional
         Positional states to hold fixed (e.g. ``{"theta_1": 0.25, "phi_1": 0.02}``), SI units.
     controls : {"fixed", "free"}
@@ -121,11 +139,11 @@ def find_equilibrium(
         ``"free"``: u is solved for too (starting from `u`), as needed to hold states off their
         natural equilibrium.
     u : ndarray (nu,), optional
-        Fixed control, or the starting control when free.
+        Fixed control, or the starting control when free (rad, or N and N m).
     x0 : ndarray (nx,), optional
         Starting state; :func:`initial_guess` by default. Velocities and rates are set to zero.
     t : float
-        Time at which a time-varying model is evaluated.
+        Time (s) at which a time-varying model is evaluated.
     tol : float
         Convergence when max |f| over the dynamic rows <= tol, in SI units (m/s^2, rad/s^2); the
         default 1e-10 is met to ~1e-11 for n = 1 and ~1e-13 for n = 2..20.
@@ -138,16 +156,26 @@ def find_equilibrium(
     -------
     Equilibrium
     """
+    held, u_start, x_start = _validated(model, held, controls, u, x0, tol, max_iter, continuation)
+    if held and continuation > 1:
+        return _continuation(model, held, controls, u_start, x_start, t, tol, max_iter, continuation)
+    npos = 3 * model.n_segments + 3
+    for name, value in held.items():
+        x_start[model.state_names.index(name)] = value
+    free_idx = np.array([i for i in range(npos) if model.state_names[i] not in held], dtype=int)
+    problem = _Problem(model, x_start, u_start, free_idx, controls == "free", t)
+    z_val, status, it = _solve(problem, tol, max_iter)
+    return _result(model, problem, z_val, status, it, max_iter, held)
+
+
+def _validated(model, held, controls, u, x0, tol, max_iter, continuation):
+    """Checked arguments: (held as a dict, starting control, starting state with zero velocities and rates)."""
     if not isinstance(model, TetherModel):
         raise ParameterError(f"`model` must be a TetherModel from build_model(); got {type(model).__name__}.")
-    if controls not in ("fixed", "free"):
-        raise ParameterError(f"`controls` must be 'fixed' or 'free'; got {controls!r}.")
-    if not (np.isfinite(tol) and tol > 0):
-        raise ParameterError(f"`tol` must be positive; got {tol!r}.")
-    if not (isinstance(max_iter, int) and max_iter >= 1):
-        raise ParameterError(f"`max_iter` must be an integer >= 1; got {max_iter!r}.")
-    n = model.n_segments
-    npos = 3 * n + 3
+    check_choice("controls", controls, ("fixed", "free"))
+    as_float("tol", tol, positive=True)
+    as_int("max_iter", max_iter, minimum=1)
+    npos = 3 * model.n_segments + 3
     held = dict(held or {})
     pos_names = model.state_names[:npos]
     for name, value in held.items():
@@ -155,75 +183,92 @@ def find_equilibrium(
             raise ParameterError(
                 f"`held` may name only positional states {pos_names[:3]}...{pos_names[-3:]}; got {name!r}."
             )
-        if not np.isfinite(value):
-            raise ParameterError(f"`held[{name!r}]` must be finite; got {value!r}.")
-    if not (isinstance(continuation, int) and continuation >= 1):
-        raise ParameterError(f"`continuation` must be an integer >= 1; got {continuation!r}.")
+        as_float(f"held[{name!r}]", value)
+    as_int("continuation", continuation, minimum=1)
     u_start = model.check_input(u)
     x_start = initial_guess(model) if x0 is None else model.check_state(x0).copy()
     x_start[npos:] = 0.0
-    if held and continuation > 1:
-        from_vals = {name: float(x_start[pos_names.index(name)]) for name in held}
-        total, res = 0, None
-        x_k, u_k = x_start, u_start
-        for k in range(1, continuation + 1):
-            held_k = {name: from_vals[name] + k / continuation * (v - from_vals[name]) for name, v in held.items()}
-            if k == continuation:
-                held_k = dict(held)
-            res = find_equilibrium(model, held=held_k, controls=controls, u=u_k, x0=x_k, t=t, tol=tol, max_iter=max_iter, continuation=1)
-            total += res.iterations
-            if not res.success:
-                return replace(res, message=f"continuation step {k} of {continuation}: {res.message}", iterations=total)
-            x_k, u_k = res.x, res.u
-        return replace(res, iterations=total, message=f"{res.message} ({continuation} continuation steps, {total} iterations in all)")
-    for name, value in held.items():
-        x_start[pos_names.index(name)] = value
+    return held, u_start, x_start
 
-    free_idx = np.array([i for i in range(npos) if pos_names[i] not in held], dtype=int)
-    nfree_x = free_idx.size
-    rows = slice(npos, model.nx)
-    jac = model.jacobians()
 
-    def unpack(zv):
-        xv = x_start.copy()
-        xv[free_idx] = zv[:nfree_x]
-        uv = zv[nfree_x:] if controls == "free" else u_start
+def _continuation(model, held, controls, u_start, x_start, t, tol, max_iter, continuation) -> Equilibrium:
+    """Move the held values from the start's to the requested ones in `continuation` solves."""
+    pos_names = model.state_names
+    from_vals = {name: float(x_start[pos_names.index(name)]) for name in held}
+    total, res = 0, None
+    x_k, u_k = x_start, u_start
+    for k in range(1, continuation + 1):
+        held_k = {name: from_vals[name] + k / continuation * (v - from_vals[name]) for name, v in held.items()}
+        if k == continuation:
+            held_k = dict(held)
+        res = find_equilibrium(model, held=held_k, controls=controls, u=u_k, x0=x_k, t=t, tol=tol, max_iter=max_iter,
+                               continuation=1)
+        total += res.iterations
+        if not res.success:
+            return replace(res, message=f"continuation step {k} of {continuation}: {res.message}", iterations=total)
+        x_k, u_k = res.x, res.u
+    return replace(res, iterations=total, message=f"{res.message} ({continuation} continuation steps, {total} iterations in all)")
+
+
+class _Problem:
+    """g(z) = the dynamic rows of f, as a function of the unknowns z = (free positional states[, controls])."""
+
+    def __init__(self, model: TetherModel, x_start: np.ndarray, u_start: np.ndarray, free_idx: np.ndarray,
+                 free_controls: bool, t: float):
+        self.model, self.x_start, self.u_start, self.free_idx = model, x_start, u_start, free_idx
+        self.free_controls, self.t = free_controls, t
+        self.rows = slice(3 * model.n_segments + 3, model.nx)
+        self.jac = model.jacobians()
+        self.z_start = np.concatenate([x_start[free_idx], u_start if free_controls else []])
+        # typical sizes of the unknowns: the metric of the minimum-change trim when the system is under-determined
+        euler = set(range(model.idx_euler.start, model.idx_euler.stop))
+        self.typ = np.array([0.1 if i in euler else {"rad": 1.0, "m": 1e3}[model.state_units[i]] for i in free_idx]
+                            + ([1.0 if unit in ("rad", "N") else 0.1 for unit in model.input_units] if free_controls else []))
+
+    def unpack(self, zv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(x, u) of the unknowns `zv`."""
+        xv = self.x_start.copy()
+        xv[self.free_idx] = zv[:self.free_idx.size]
+        uv = zv[self.free_idx.size:] if self.free_controls else self.u_start
         return xv, uv
 
-    def eval_g(zv):
-        xv, uv = unpack(zv)
-        r = model.rhs(xv, uv, t)[rows]
-        A, B = jac(xv, uv, t)
-        A, B = np.array(A)[rows][:, free_idx], np.array(B)[rows]
-        return r, (np.hstack([A, B]) if controls == "free" else A)
+    def eval(self, zv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(g(zv), dg/dz)."""
+        xv, uv = self.unpack(zv)
+        r = self.model.rhs(xv, uv, self.t)[self.rows]
+        A, B = self.jac(xv, uv, self.t)
+        A, B = np.array(A)[self.rows][:, self.free_idx], np.array(B)[self.rows]
+        return r, (np.hstack([A, B]) if self.free_controls else A)
 
-    z_val = np.concatenate([x_start[free_idx], u_start if controls == "free" else []])
-    z_start = z_val.copy()
-    # typical sizes of the unknowns: the metric of the minimum-change trim when the system is under-determined
-    euler = set(range(model.idx_euler.start, model.idx_euler.stop))
-    typ = np.array([0.1 if i in euler else {"rad": 1.0, "m": 1e3}[model.state_units[i]] for i in free_idx]
-                   + ([1.0 if unit in ("rad", "N") else 0.1 for unit in model.input_units] if controls == "free" else []))
 
-    r, J = eval_g(z_val)
+def _step(problem: _Problem, z_val: np.ndarray, r: np.ndarray, J: np.ndarray) -> np.ndarray:
+    """Newton step (square J, columns scaled) or minimum-change Gauss-Newton step (under-determined)."""
+    if J.shape[0] == J.shape[1]:
+        col = np.maximum(np.linalg.norm(J, axis=0), 1e-300)
+        return -_newton_step(J / col, r) / col
+    # Gauss-Newton towards the solution closest to the start in the metric of `typ`:
+    # min |(z + d - z_start) / typ| subject to J d = -r
+    typ = problem.typ
+    dz = z_val - problem.z_start
+    y = np.linalg.lstsq(J * typ, J @ dz - r, rcond=None)[0]
+    return typ * y - dz
+
+
+def _solve(problem: _Problem, tol: float, max_iter: int) -> tuple[np.ndarray, str, int]:
+    """Newton / Gauss-Newton iteration with a backtracking line search on max |g|: (z, status, iterations)."""
+    z_val = problem.z_start.copy()
+    r, J = problem.eval(z_val)
     norm = float(np.max(np.abs(r)))
     status, it = "max_iterations", 0
     for it in range(1, max_iter + 1):
         if not np.all(np.isfinite(J)):
             status = "singular"
             break
-        if J.shape[0] == J.shape[1]:
-            col = np.maximum(np.linalg.norm(J, axis=0), 1e-300)
-            step = -_newton_step(J / col, r) / col
-        else:
-            # Gauss-Newton towards the solution closest to the start in the metric of `typ`:
-            # min |(z + d - z_start) / typ| subject to J d = -r
-            dz = z_val - z_start
-            y = np.linalg.lstsq(J * typ, J @ dz - r, rcond=None)[0]
-            step = typ * y - dz
+        step = _step(problem, z_val, r, J)
         lam, accepted = 1.0, False
         while lam > 1e-6:
             z_try = z_val + lam * step
-            r_try, J_try = eval_g(z_try)
+            r_try, J_try = problem.eval(z_try)
             n_try = float(np.max(np.abs(r_try))) if np.all(np.isfinite(r_try)) else np.inf
             if n_try < norm or n_try <= tol:
                 accepted = True
@@ -236,14 +281,18 @@ def find_equilibrium(
         if norm <= tol:
             status = "converged"
             break
-    x_out, u_out = unpack(z_val)
-    full_res = float(np.max(np.abs(model.rhs(x_out, u_out, t))))
-    success = status == "converged"
+    return z_val, status, it
+
+
+def _result(model, problem, z_val, status, it, max_iter, held) -> Equilibrium:
+    """The :class:`Equilibrium` of the final iterate, with its full residual and message."""
+    x_out, u_out = problem.unpack(z_val)
+    full_res = float(np.max(np.abs(model.rhs(x_out, u_out, problem.t))))
     msg = {
         "converged": f"converged in {it} Newton iterations, max |f| = {full_res:.3g}",
         "max_iterations": f"no convergence in {max_iter} iterations (max |f| = {full_res:.3g})",
         "line_search_failed": f"line search failed at iteration {it} (max |f| = {full_res:.3g}); the starting guess may be too far",
         "singular": f"non-finite Jacobian at iteration {it}",
     }[status]
-    return Equilibrium(x=x_out, u=np.asarray(u_out, dtype=float).copy(), residual=full_res, success=success,
+    return Equilibrium(x=x_out, u=np.asarray(u_out, dtype=float).copy(), residual=full_res, success=status == "converged",
                        status=status, message=msg, iterations=it, held=held)

@@ -23,7 +23,13 @@ __all__ = ["segment_frame", "dcm_body_from_lv", "euler_rates_matrix", "wind_axes
 
 
 def segment_frame(phi, theta):
-    """Unit vectors (e1, e2, e3) of a tether segment in local-vertical components (3x1 each)."""
+    """Unit vectors (e1, e2, e3) of a tether segment in local-vertical components (3x1 each).
+
+    Parameters
+    ----------
+    phi, theta : casadi expression
+        Out-of-plane and in-plane segment angles (rad).
+    """
     cp, sp, ct, st = ca.cos(phi), ca.sin(phi), ca.cos(theta), ca.sin(theta)
     e1 = ca.vertcat(-ct, 0, st)
     e2 = ca.vertcat(-sp * st, cp, -sp * ct)
@@ -32,7 +38,13 @@ def segment_frame(phi, theta):
 
 
 def dcm_body_from_lv(Phi, Theta, Psi):
-    """Direction-cosine matrix C_bl (body components = C_bl @ local-vertical components), 3-2-1 sequence."""
+    """Direction-cosine matrix C_bl (body components = C_bl @ local-vertical components), 3-2-1 sequence.
+
+    Parameters
+    ----------
+    Phi, Theta, Psi : casadi expression
+        Roll, pitch and yaw Euler angles relative to the local-vertical frame (rad).
+    """
     cf, sf = ca.cos(Phi), ca.sin(Phi)
     ct, st = ca.cos(Theta), ca.sin(Theta)
     cs, ss = ca.cos(Psi), ca.sin(Psi)
@@ -44,7 +56,13 @@ def dcm_body_from_lv(Phi, Theta, Psi):
 
 
 def euler_rates_matrix(Phi, Theta):
-    """Matrix of Eq. 7: (Phi_dot, Theta_dot, Psi_dot) = M @ (p, q, r)."""
+    """Matrix of Eq. 7: (Phi_dot, Theta_dot, Psi_dot) = M @ (p, q, r).
+
+    Parameters
+    ----------
+    Phi, Theta : casadi expression
+        Roll and pitch Euler angles (rad).
+    """
     cf, sf, ct, tt = ca.cos(Phi), ca.sin(Phi), ca.cos(Theta), ca.tan(Theta)
     return ca.vertcat(
         ca.horzcat(1, tt * sf, tt * cf),
@@ -54,7 +72,13 @@ def euler_rates_matrix(Phi, Theta):
 
 
 def wind_axes_in_body(alpha, beta):
-    """Unit vectors (i_w, j_w, k_w) of the wind frame in body components."""
+    """Unit vectors (i_w, j_w, k_w) of the wind frame in body components.
+
+    Parameters
+    ----------
+    alpha, beta : casadi expression
+        Angle of attack and sideslip (rad).
+    """
     ca_, sa, cb, sb = ca.cos(alpha), ca.sin(alpha), ca.cos(beta), ca.sin(beta)
     i_w = ca.vertcat(ca_ * cb, sb, sa * cb)
     j_w = ca.vertcat(-ca_ * sb, cb, -sa * sb)

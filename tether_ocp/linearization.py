@@ -2,8 +2,11 @@
 
 In: a :class:`~tether_ocp.model.TetherModel` and an :class:`~tether_ocp.equilibrium.Equilibrium`.
 Out: a :class:`LinearSystem` with ``A`` and ``B`` from CasADi derivatives (never finite
-differences), in SI units, its conversion to the paper's units (Table 2 prints eps in km and the
-segment velocities in km/s), and :func:`modal_analysis` / :func:`controllability` on it.
+differences), in SI units with the model's names and units, :func:`modal_analysis` /
+:func:`controllability` on it (in a documented normalization, :func:`normalization_scale`, in which
+stretches and angles weigh alike), and :func:`simulate_linear`, its exact response as a
+:class:`~tether_ocp.trajectory.Trajectory`. The conversion to the paper's units for reports lives
+in :mod:`tether_ocp.paper_data`.
 
 Mode labels come from participation factors ``p_ki = |v_ki w_ik|`` (right and left eigenvectors),
 summed over state groups: tether in-plane (theta, v1), out-of-plane (phi, v2), longitudinal
@@ -20,21 +23,38 @@ from functools import cached_property
 
 import numpy as np
 
+from .discretize import zoh
 from .equilibrium import Equilibrium
 from .errors import ParameterError
 from .model import TetherModel
+from .trajectory import Trajectory
+from .validation import as_vector
 
-__all__ = ["LinearSystem", "linearize", "Mode", "modal_analysis", "controllability", "Controllability", "paper_units_scale", "simulate_linear"]
+__all__ = ["LinearSystem", "linearize", "Mode", "modal_analysis", "controllability", "Controllability",
+           "normalization_scale", "simulate_linear"]
+
+#: Per-unit factor of :func:`normalization_scale`: lengths and speeds in km and km/s, everything else as is.
+_NORMALIZATION = {"m": 1e-3, "m/s": 1e-3}
 
 
-def paper_units_scale(model: TetherModel) -> np.ndarray:
-    """Diagonal T with x_paper = T x_SI: stretches m -> km, segment velocities m/s -> km/s, angles and rates unchanged."""
-    scale = np.ones(model.nx)
-    for j in range(1, model.n_segments + 1):
-        scale[model.idx_eps(j)] = 1e-3
-        for k in (1, 2, 3):
-            scale[model.idx_v(j, k)] = 1e-3
-    return scale
+def normalization_scale(units) -> np.ndarray:
+    """Diagonal T of the normalization x_n = T x in which stretches and angles weigh alike.
+
+    Stretches (m) become km and segment velocities (m/s) km/s; angles (rad), rates (rad/s) and any
+    other unit keep a factor 1. For the model's states this is the unit system of the paper's
+    Table 2. :func:`modal_analysis` and :func:`controllability` work in these coordinates.
+
+    Parameters
+    ----------
+    units : sequence of str
+        The unit of each coordinate (e.g. ``TetherModel.state_units``); empty = no unit information
+        (all factors 1).
+
+    Returns
+    -------
+    ndarray (len(units),)
+    """
+    return np.array([_NORMALIZATION.get(unit, 1.0) for unit in units])
 
 
 @dataclass(frozen=True, eq=False)
@@ -44,9 +64,17 @@ class LinearSystem:
     Attributes
     ----------
     A : ndarray (nx, nx)
+        df/dx at the operating point (SI units: 1/s, or per-unit ratios of the state units per s).
     B : ndarray (nx, nu)
-    x_eq, u_eq : ndarray
+        df/du at the operating point (SI units).
+    x_eq : ndarray (nx,)
+        Operating state (SI units, rad).
+    u_eq : ndarray (nu,)
+        Operating input (rad, or N and N m).
     state_names, input_names : tuple of str
+        Names of the states and inputs (those of the model).
+    state_units, input_units : tuple of str
+        Units of the states and inputs (those of the model; empty when unknown).
     """
 
     A: np.ndarray
@@ -55,15 +83,41 @@ class LinearSystem:
     u_eq: np.ndarray
     state_names: tuple[str, ...]
     input_names: tuple[str, ...]
-    paper_scale: np.ndarray
+    state_units: tuple[str, ...] = ()
+    input_units: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        nx, nu = self.B.shape
+        for name, seq, size in (("state_names", self.state_names, nx), ("input_names", self.input_names, nu),
+                                ("state_units", self.state_units, nx), ("input_units", self.input_units, nu)):
+            if len(seq) != size and not (name.endswith("units") and len(seq) == 0):
+                raise ParameterError(f"`{name}` must have {size} entries; got {len(seq)}.")
+
+    def __repr__(self) -> str:
+        nx, nu = self.B.shape
+        return f"LinearSystem(nx={nx}, nu={nu}, states={self.state_names[0]}..{self.state_names[-1]}, inputs={', '.join(self.input_names)})"
+
+    @property
+    def normalization(self) -> np.ndarray:
+        """The diagonal T of :func:`normalization_scale` for the states (1 where units are unknown)."""
+        return normalization_scale(self.state_units) if self.state_units else np.ones(self.A.shape[0])
+
+    def normalized(self) -> tuple[np.ndarray, np.ndarray]:
+        """(T A T^-1, T B) in the coordinates of :func:`normalization_scale` (stretches in km, speeds in km/s)."""
+        T = self.normalization
+        return T[:, None] * self.A / T[None, :], T[:, None] * self.B
 
     def to_paper_units(self) -> tuple[np.ndarray, np.ndarray]:
-        """(A, B) with eps in km and v in km/s (the units of the paper's Table 2): T A T^-1, T B."""
-        T = self.paper_scale
-        return T[:, None] * self.A / T[None, :], T[:, None] * self.B
+        """(A, B) with eps in km and v in km/s (the paper's Table 2); the old name of :meth:`normalized`.
+
+        For the model's states the normalization is the paper's unit system; reports should use
+        :func:`tether_ocp.paper_data.to_paper_units`, which gives the same numbers.
+        """
+        return self.normalized()
 
     @cached_property
     def eigenvalues(self) -> np.ndarray:
+        """Eigenvalues of A (1/s)."""
         return np.linalg.eigvals(self.A)
 
 
@@ -73,12 +127,17 @@ def linearize(model: TetherModel, equilibrium: Equilibrium | np.ndarray, u_eq: n
     Parameters
     ----------
     model : TetherModel
+        The built model.
     equilibrium : Equilibrium or ndarray (nx,)
-        The operating point (an :class:`Equilibrium`, or a state with `u_eq`).
+        The operating point (an :class:`Equilibrium`, or a state (SI units) with `u_eq`).
     u_eq : ndarray (nu,), optional
         Operating control when `equilibrium` is a bare state (zeros by default).
     t : float
-        Time for time-varying models.
+        Time (s) for time-varying models.
+
+    Returns
+    -------
+    LinearSystem
     """
     if not isinstance(model, TetherModel):
         raise ParameterError(f"`model` must be a TetherModel; got {type(model).__name__}.")
@@ -89,12 +148,24 @@ def linearize(model: TetherModel, equilibrium: Equilibrium | np.ndarray, u_eq: n
     A, B = model.jacobians()(x_eq, u0, t)
     return LinearSystem(A=np.array(A), B=np.array(B), x_eq=x_eq.copy(), u_eq=u0.copy(),
                         state_names=model.state_names, input_names=model.input_names,
-                        paper_scale=paper_units_scale(model))
+                        state_units=model.state_units, input_units=model.input_units)
 
 
 @dataclass(frozen=True)
 class Mode:
-    """One eigenvalue (or conjugate pair, listed once with im >= 0) and its label."""
+    """One eigenvalue (or conjugate pair, listed once with im >= 0) and its label.
+
+    Attributes
+    ----------
+    label : str
+        Physical name of the mode (e.g. ``"in-plane libration"``).
+    eigenvalue : complex
+        Eigenvalue (1/s).
+    eigenvector : ndarray (nx,)
+        Right eigenvector in SI units.
+    participation : dict of str -> float
+        Share of each state group in the mode (sums to 1).
+    """
 
     label: str
     eigenvalue: complex
@@ -103,7 +174,7 @@ class Mode:
 
     @property
     def frequency(self) -> float:
-        """|Im(lambda)|, rad/s."""
+        """|Im(lambda)| (rad/s)."""
         return abs(self.eigenvalue.imag)
 
     @property
@@ -138,11 +209,21 @@ def _sign_changes(values: np.ndarray) -> int:
 def modal_analysis(lin: LinearSystem) -> list[Mode]:
     """Eigenvalues, eigenvectors and labels of the linear system, slowest (smallest |lambda|) first.
 
-    The eigenvectors are taken in the paper's units (so that stretches and angles weigh alike) and
-    the labels from participation factors, as described in the module docstring.
+    The eigenvectors are taken in the coordinates of :func:`normalization_scale` (so that stretches
+    and angles weigh alike) and the labels from participation factors, as described in the module
+    docstring.
+
+    Parameters
+    ----------
+    lin : LinearSystem
+        The linear system (its ``state_units`` give the normalization).
+
+    Returns
+    -------
+    list of Mode
     """
-    T = lin.paper_scale
-    A = T[:, None] * lin.A / T[None, :]
+    T = lin.normalization
+    A, _ = lin.normalized()
     lam, V = np.linalg.eig(A)
     W = np.linalg.inv(V)  # rows: left eigenvectors, normalized so that W V = I
     part = np.abs(V * W.T)
@@ -181,9 +262,12 @@ class Controllability:
     rank : int
         Numerical rank of the controllability matrix's PBH test (nx when every mode is controllable).
     measures : list of (label, eigenvalue, measure)
-        measure = smallest singular value of [A - lambda I, B] relative to the largest, in paper units.
+        measure = smallest singular value of [A - lambda I, B] relative to the largest, in the
+        coordinates of :func:`normalization_scale` (eigenvalue in 1/s).
     weak : list of str
         Labels of modes whose measure is below `weak_tol`.
+    controllable : bool
+        True when no mode is weak.
     """
 
     rank: int
@@ -193,10 +277,23 @@ class Controllability:
 
 
 def controllability(lin: LinearSystem, weak_tol: float = 1e-6) -> Controllability:
-    """PBH test per mode of (A, B), in the paper's units, with the weakly controllable modes named."""
-    T = lin.paper_scale
-    A = T[:, None] * lin.A / T[None, :]
-    B = T[:, None] * lin.B
+    """PBH test per mode of (A, B), with the weakly controllable modes named.
+
+    Works in the coordinates of :func:`normalization_scale`, each input column scaled to unit norm
+    (so the measure does not depend on the input units).
+
+    Parameters
+    ----------
+    lin : LinearSystem
+        The linear system.
+    weak_tol : float
+        A mode whose measure is below this is weak (uncontrollable for practical purposes).
+
+    Returns
+    -------
+    Controllability
+    """
+    A, B = lin.normalized()
     B = B / np.maximum(np.linalg.norm(B, axis=0), 1e-300)  # per-input scaling: measure is independent of input units
     nx = A.shape[0]
     measures, weak, rank = [], [], nx
@@ -211,38 +308,38 @@ def controllability(lin: LinearSystem, weak_tol: float = 1e-6) -> Controllabilit
     return Controllability(rank=rank, measures=measures, weak=weak, controllable=not weak)
 
 
-def simulate_linear(lin: LinearSystem, dx0: np.ndarray, t: np.ndarray, du: np.ndarray | None = None) -> np.ndarray:
+def simulate_linear(lin: LinearSystem, dx0: np.ndarray, t: np.ndarray, du: np.ndarray | None = None) -> Trajectory:
     """Exact response of the linear model, x(t) = x_eq + e^{A t} dx0 (+ constant input `du`), on a uniform grid.
 
     Parameters
     ----------
     lin : LinearSystem
+        The linear model.
     dx0 : ndarray (nx,)
-        Initial deviation from ``lin.x_eq``.
+        Initial deviation from ``lin.x_eq`` (SI units).
     t : ndarray (n_t,)
-        Uniformly spaced times starting at 0.
+        Uniformly spaced times starting at 0 (s).
     du : ndarray (nu,), optional
-        Constant input deviation.
+        Constant input deviation from ``lin.u_eq`` (zeros by default).
 
     Returns
     -------
-    ndarray (n_t, nx): absolute states.
+    Trajectory
+        ``x`` the absolute states (n_t, nx), ``u = u_eq + du`` on every sample (n_t, nu), names and
+        units from `lin`.
     """
-    from scipy.linalg import expm
-
     t = np.asarray(t, dtype=float)
     dt = np.diff(t)
     if t.size < 2 or t[0] != 0.0 or np.any(np.abs(dt - dt[0]) > 1e-9 * max(1.0, abs(dt[0]))) or dt[0] <= 0:
         raise ParameterError("`t` must be a uniform increasing grid starting at 0.")
     nx, nu = lin.B.shape
-    du = np.zeros(nu) if du is None else np.asarray(du, dtype=float)
-    M = np.zeros((nx + nu, nx + nu))
-    M[:nx, :nx], M[:nx, nx:] = lin.A, lin.B
-    E = expm(M * dt[0])
-    Phi, Gam = E[:nx, :nx], E[:nx, nx:]
+    du = np.zeros(nu) if du is None else as_vector("du", du, nu)
+    Phi, Gam = zoh(lin.A, lin.B, dt[0])
     out = np.empty((t.size, nx))
-    x = np.asarray(dx0, dtype=float).copy()
+    x = as_vector("dx0", dx0, nx).copy()
     for k in range(t.size):
         out[k] = x
         x = Phi @ x + Gam @ du
-    return out + lin.x_eq
+    return Trajectory(t=t, x=out + lin.x_eq, u=np.tile(lin.u_eq + du, (t.size, 1)), state_names=lin.state_names,
+                      input_names=lin.input_names, state_units=lin.state_units, input_units=lin.input_units,
+                      message="exact zero-order-hold response of the linear model")

@@ -18,6 +18,10 @@ m_j relative to m_{j+1} seen in the local-vertical frame, in segment j's frame (
 The paper's Eq. 5 prints cos(theta) in the first; only cos(phi) is consistent with its own
 phi_dot and e1 = (de3/dtheta)/cos(phi), so this model uses cos(phi).
 
+The physics is composed from the named pieces of :mod:`tether_ocp.dynamics` (segment kinematics,
+tension law, gravity and gravity gradient, aerodynamics, controls, translational and rotational
+dynamics); this module validates the options, assembles them and compiles the CasADi functions.
+
 Dynamics: each point mass obeys Newton's law in the local-vertical frame, a frame that rotates
 uniformly (rate n about y) about the Earth's centre, with exact inverse-square gravity, segment
 tensions, aerodynamic forces and controls. Summing these per-mass equations over masses 1..i gives
@@ -38,14 +42,17 @@ translational mass and drag; ``"none"`` is the paper's massless, drag-free tethe
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from functools import cached_property
+from typing import Literal, NamedTuple
 
 import casadi as ca
 import numpy as np
 
+from . import dynamics as dyn
 from .errors import ParameterError
-from .frames import dcm_body_from_lv, euler_rates_matrix, segment_frame, wind_axes_in_body
+from .frames import dcm_body_from_lv, euler_rates_matrix
 from .params import SystemParams
+from .validation import as_float, as_int, check_choice
 
 __all__ = ["build_model", "TetherModel", "OUTPUT_NAMES"]
 
@@ -90,15 +97,27 @@ class TetherModel:
         ``(x, u, t) ->`` the named outputs of :data:`OUTPUT_NAMES` (call with keywords or use
         :meth:`evaluate_outputs`).
     state_names, state_units, input_names, input_units : tuple of str
-    nx, nu, n_segments : int
+        Names and SI units of the states (Eq. 9 order) and inputs.
+    n_segments : int
+        Number of tether segments n (nx = 6 n + 6; nu = 3 or 6 are properties).
     control : "aero" or "thrust"
+        The control set.
+    tension_law : "exact" or "smooth"
+        The tension law used.
+    tether_mass : "none" or "lumped"
+        The tether mass model used ("auto" resolved).
     params : SystemParams
+        The physical data the model was built from.
     masses : ndarray (n,)
         Translational mass of m_1..m_n, kg.
     sigma : ndarray (n,)
         Unstretched segment lengths, m.
     time_varying : bool
         True when the right-hand side depends on t (rotating atmosphere on an inclined orbit).
+    x_sym, u_sym, t_sym : casadi.SX
+        The symbols of the state, input and time (s).
+    xdot_expr : casadi.SX
+        The right-hand side as an expression of those symbols.
     """
 
     params: SystemParams
@@ -121,12 +140,20 @@ class TetherModel:
     t_sym: ca.SX
     xdot_expr: ca.SX
 
+    def __repr__(self) -> str:
+        preset = self.params.name
+        return (f"TetherModel(n_segments={self.n_segments}, control={self.control!r}, nx={self.nx}, nu={self.nu}, "
+                f"tension_law={self.tension_law!r}, tether_mass={self.tether_mass!r}, time_varying={self.time_varying}"
+                + (f", params={preset!r}" if preset else "") + ")")
+
     @property
     def nx(self) -> int:
+        """Number of states, 6 n + 6."""
         return 6 * self.n_segments + 6
 
     @property
     def nu(self) -> int:
+        """Number of inputs (3 for "aero", 6 for "thrust")."""
         return len(self.input_names)
 
     # -- index maps (0-based, into x) -------------------------------------------------------
@@ -135,9 +162,11 @@ class TetherModel:
         return 3 * (self._seg(j) - 1)
 
     def idx_theta(self, j: int = 1) -> int:
+        """Index of theta_j (j = 1..n)."""
         return 3 * (self._seg(j) - 1) + 1
 
     def idx_eps(self, j: int = 1) -> int:
+        """Index of eps_j (j = 1..n)."""
         return 3 * (self._seg(j) - 1) + 2
 
     def idx_v(self, j: int = 1, k: int = 1) -> int:
@@ -158,6 +187,7 @@ class TetherModel:
 
     @property
     def idx_eps_all(self) -> np.ndarray:
+        """Indices of eps_1..eps_n."""
         return np.array([self.idx_eps(j) for j in range(1, self.n_segments + 1)])
 
     def _seg(self, j: int) -> int:
@@ -166,35 +196,69 @@ class TetherModel:
         return int(j)
 
     # -- numeric helpers ------------------------------------------------------------------------
+    @cached_property
+    def _jacobian_function(self) -> ca.Function:
+        return ca.Function("AB", [self.x_sym, self.u_sym, self.t_sym],
+                           [ca.jacobian(self.xdot_expr, self.x_sym), ca.jacobian(self.xdot_expr, self.u_sym)],
+                           ["x", "u", "t"], ["A", "B"])
+
     def jacobians(self) -> ca.Function:
-        """CasADi Function ``(x, u, t) -> (df/dx, df/du)``, built once per model and cached."""
-        cached = self.__dict__.get("_jacobians")
-        if cached is None:
-            cached = ca.Function("AB", [self.x_sym, self.u_sym, self.t_sym],
-                                 [ca.jacobian(self.xdot_expr, self.x_sym), ca.jacobian(self.xdot_expr, self.u_sym)],
-                                 ["x", "u", "t"], ["A", "B"])
-            object.__setattr__(self, "_jacobians", cached)
-        return cached
+        """CasADi Function ``(x, u, t) -> (df/dx, df/du)``, built on first use and cached."""
+        return self._jacobian_function
 
     def rhs(self, x, u=None, t: float = 0.0) -> np.ndarray:
-        """Numeric xdot (nx,) at state `x`, input `u` (zeros if None) and time `t`."""
+        """Numeric xdot (nx,) in SI units.
+
+        Parameters
+        ----------
+        x : array_like (nx,)
+            State (SI units, rad).
+        u : array_like (nu,), optional
+            Input (rad, or N and N m); zeros if None.
+        t : float
+            Time (s), used by time-varying models.
+        """
         x, u = self.check_state(x), self.check_input(u)
         return np.array(self.f_t(x, u, t)).ravel()
 
     def evaluate_outputs(self, x, u=None, t: float = 0.0) -> dict[str, np.ndarray]:
-        """All outputs at one point, as numpy arrays (positions shape (3, n))."""
+        """All outputs of :data:`OUTPUT_NAMES` at one point, as numpy arrays (positions shape (3, n)).
+
+        Parameters
+        ----------
+        x : array_like (nx,)
+            State (SI units, rad).
+        u : array_like (nu,), optional
+            Input; zeros if None.
+        t : float
+            Time (s).
+        """
         x, u = self.check_state(x), self.check_input(u)
         res = self.outputs(x=x, u=u, t=t)
         out = {k: np.array(v) for k, v in res.items()}
         return {k: (v if k == "positions" else v.ravel() if k in _VECTOR_OUTPUTS else v.item()) for k, v in out.items()}
 
     def check_state(self, x) -> np.ndarray:
+        """`x` as a float array of shape (nx,), or a ParameterError.
+
+        Parameters
+        ----------
+        x : array_like
+            State (SI units, rad).
+        """
         x = np.asarray(x, dtype=float).ravel()
         if x.shape != (self.nx,):
             raise ParameterError(f"`x` must have shape ({self.nx},) for n_segments={self.n_segments}; got {x.shape}.")
         return x
 
     def check_input(self, u) -> np.ndarray:
+        """`u` as a float array of shape (nu,) (zeros if None), or a ParameterError.
+
+        Parameters
+        ----------
+        u : array_like or None
+            Input (rad, or N and N m).
+        """
         if u is None:
             return np.zeros(self.nu)
         u = np.asarray(u, dtype=float).ravel()
@@ -229,7 +293,7 @@ def build_model(
     tether_mass: TetherMass = "auto",
     theta_kinematics: Literal["consistent", "paper_eq5"] = "consistent",
 ) -> TetherModel:
-    """Build the symbolic model.
+    """Build the symbolic model from the physics pieces of :mod:`tether_ocp.dynamics`.
 
     Parameters
     ----------
@@ -238,13 +302,13 @@ def build_model(
     n_segments : int
         Number of tether segments n >= 1 (equal unstretched lengths).
     control : {"aero", "thrust"}
-        ``"aero"``: u = (delta_e, delta_r, delta_a) in rad (Eqs. 12–13); ``"thrust"``:
-        u = (Tx, Ty, Tz) N and (Tl, Tm, Tn) N m in body axes.
+        ``"aero"``: u = (delta_e, delta_r, delta_a) (rad) (Eqs. 12–13); ``"thrust"``:
+        u = (Tx, Ty, Tz) (N) and (Tl, Tm, Tn) (N m) in body axes.
     tension_law : {"exact", "smooth"}
         ``"exact"`` (default, the simulation's law): T = EA max(eps, 0) / sigma. ``"smooth"``:
-        max(eps, 0) replaced by ``w * log(1 + exp(eps / w))`` with w = `smooth_width` (m).
+        max(eps, 0) replaced by ``w * log(1 + exp(eps / w))`` with w = `smooth_width`.
     smooth_width : float
-        Width of the smooth tension law, m (> 0).
+        Width w of the smooth tension law (m, > 0).
     tether_mass : {"auto", "none", "lumped"}
         See the module docstring.
     theta_kinematics : {"consistent", "paper_eq5"}
@@ -258,212 +322,103 @@ def build_model(
     """
     if not isinstance(params, SystemParams):
         raise ParameterError(f"`params` must be a SystemParams (e.g. paper_1994()); got {type(params).__name__}.")
-    if isinstance(n_segments, bool) or not isinstance(n_segments, (int, np.integer)) or n_segments < 1:
-        raise ParameterError(f"`n_segments` must be an integer >= 1; got {n_segments!r}.")
-    n = int(n_segments)
-    if control not in INPUTS:
-        raise ParameterError(f"`control` must be one of {sorted(INPUTS)}; got {control!r}.")
-    if tension_law not in ("exact", "smooth"):
-        raise ParameterError(f"`tension_law` must be 'exact' or 'smooth'; got {tension_law!r}.")
-    if not (np.isfinite(smooth_width) and smooth_width > 0):
-        raise ParameterError(f"`smooth_width` must be positive (m); got {smooth_width!r}.")
-    if tether_mass not in ("auto", "none", "lumped"):
-        raise ParameterError(f"`tether_mass` must be 'auto', 'none' or 'lumped'; got {tether_mass!r}.")
+    n = as_int("n_segments", n_segments, minimum=1)
+    check_choice("control", control, INPUTS)
+    check_choice("tension_law", tension_law, ("exact", "smooth"))
+    smooth_width = as_float("smooth_width", smooth_width, positive=True, unit="m")
+    check_choice("tether_mass", tether_mass, ("auto", "none", "lumped"))
+    check_choice("theta_kinematics", theta_kinematics, ("consistent", "paper_eq5"))
     mass_mode = ("none" if n == 1 else "lumped") if tether_mass == "auto" else tether_mass
-    if theta_kinematics not in ("consistent", "paper_eq5"):
-        raise ParameterError(f"`theta_kinematics` must be 'consistent' or 'paper_eq5'; got {theta_kinematics!r}.")
-
-    veh, aero, teth, orb = params.vehicle, params.aero, params.tether, params.orbit
-    mu, R0, nrate = orb.mu, orb.radius, orb.mean_motion
-    sigma = np.full(n, teth.length / n)
-    lam = teth.linear_density if mass_mode == "lumped" else 0.0
-    drag_d = teth.diameter * teth.drag_coefficient if mass_mode == "lumped" else 0.0
-    # lumped tether: node j (j >= 2) carries half of segments j-1 and j; the vehicle node half of segment 1
-    seg_len_at_node = np.array([0.5 * sigma[0]] + [0.5 * (sigma[j - 1] + sigma[j]) for j in range(1, n)])
-    masses = lam * seg_len_at_node
-    masses[0] += veh.mass
-    if np.any(masses <= 0):
-        raise ParameterError(
-            f"`TetherParams.linear_density` must be > 0 when the tether mass is lumped (n={n}); got {teth.linear_density!r}."
-        )
+    sigma, masses, node_length = _node_masses(params, n, mass_mode)
+    opts = _Options(control, tension_law, smooth_width, mass_mode, theta_kinematics)
 
     x = ca.SX.sym("x", 6 * n + 6)
     u = ca.SX.sym("u", len(INPUTS[control]))
     t = ca.SX.sym("t")
-    phi = [x[3 * j] for j in range(n)]
-    theta = [x[3 * j + 1] for j in range(n)]
-    eps = [x[3 * j + 2] for j in range(n)]
-    Phi, Theta, Psi = x[3 * n], x[3 * n + 1], x[3 * n + 2]
-    vcomp = [x[3 * n + 3 + 3 * j : 3 * n + 6 + 3 * j] for j in range(n)]
-    w = x[6 * n + 3 : 6 * n + 6]  # (p, q, r) relative to the local-vertical frame
-
-    Omega = ca.DM([0.0, nrate, 0.0])  # local-vertical frame rate, LV components (constant)
-    zhat = ca.DM([0.0, 0.0, 1.0])
-
-    # --- kinematics of the segments -----------------------------------------------------------
-    frames, r_seg, v_seg, ang_rates = [], [], [], []
-    for j in range(n):
-        e1, e2, e3 = segment_frame(phi[j], theta[j])
-        L = sigma[j] + eps[j]
-        theta_dot = vcomp[j][0] / (L * ca.cos(phi[j] if theta_kinematics == "consistent" else theta[j]))
-        phi_dot = -vcomp[j][1] / L
-        frames.append((e1, e2, e3))
-        r_seg.append(L * e3)
-        v_seg.append(vcomp[j][0] * e1 + vcomp[j][1] * e2 + vcomp[j][2] * e3)
-        ang_rates.append((phi_dot, theta_dot))
-
-    # position and LV velocity of each mass: sum of the segments above it
-    pos, vel = [None] * n, [None] * n
-    acc_r, acc_v = ca.SX.zeros(3), ca.SX.zeros(3)
-    for j in reversed(range(n)):
-        acc_r = acc_r + r_seg[j]
-        acc_v = acc_v + v_seg[j]
-        pos[j], vel[j] = acc_r, acc_v
-    r_abs = [R0 * zhat + pos[j] for j in range(n)]
-
-    # --- environment ---------------------------------------------------------------------------
-    time_varying = bool(params.rotating_atmosphere and params.aerodynamics and orb.inclination != 0.0)
-    if params.rotating_atmosphere:
-        ua = orb.arg_latitude0 + nrate * t
-        si, ci = np.sin(orb.inclination), np.cos(orb.inclination)
-        omega_earth = orb.earth_rotation_rate * ca.vertcat(si * ca.cos(ua), ci, si * ca.sin(ua))
-    else:
-        omega_earth = ca.DM.zeros(3)
-
-    def air_relative_velocity(j):
-        return vel[j] + ca.cross(Omega - omega_earth, r_abs[j])
-
-    def altitude(j):
-        return ca.norm_2(r_abs[j]) - orb.earth_radius
-
-    # --- tensions ------------------------------------------------------------------------------
-    tensions = []
-    for j in range(n):
-        if tension_law == "exact":
-            stretch = ca.fmax(eps[j], 0.0)
-        else:
-            stretch = ca.fmax(eps[j], 0.0) + smooth_width * ca.log1p(ca.exp(-ca.fabs(eps[j]) / smooth_width))  # stable softplus
-        tensions.append(teth.EA / sigma[j] * stretch)
-
-    forces = []
-    for j in range(n):
-        rn = ca.norm_2(r_abs[j])
-        F = -mu * masses[j] * r_abs[j] / rn**3 - tensions[j] * frames[j][2]
-        if j > 0:
-            F = F + tensions[j - 1] * frames[j - 1][2]
-        forces.append(F)
-
-    # tether cross-flow drag on the lumped nodes (and the vehicle's half segment)
-    if params.aerodynamics and drag_d > 0:
-        for j in range(n):
-            tangent = frames[j][2] if j == 0 else frames[j - 1][2] + frames[j][2]
-            tangent = tangent / ca.norm_2(tangent)
-            vrel = air_relative_velocity(j)
-            vn = vrel - ca.dot(vrel, tangent) * tangent
-            rho_j = params.atmosphere.density(altitude(j))
-            forces[j] = forces[j] - 0.5 * rho_j * drag_d * seg_len_at_node[j] * ca.norm_2(vn) * vn
-
-    # --- the vehicle: aerodynamics, gravity gradient, control ------------------------------------
-    C_bl = dcm_body_from_lv(Phi, Theta, Psi)
-    I = ca.diag(ca.DM([veh.Ixx, veh.Iyy, veh.Izz]))
-    vb = C_bl @ air_relative_velocity(0)
-    V = ca.norm_2(vb)
-    alpha = ca.atan2(vb[2], vb[0])
-    beta = ca.asin(vb[1] / V)
-    h1 = altitude(0)
-    rho = params.atmosphere.density(h1)
-    qbar = 0.5 * rho * V**2
-    i_w, j_w, k_w = wind_axes_in_body(alpha, beta)
-    p_, q_, r_ = w[0], w[1], w[2]
-    Cy = aero.Cy_beta * beta + aero.Cy_p * p_ + aero.Cy_r * r_
-    Cz = aero.Cz_alpha * alpha + aero.Cz_q * q_
-    Cl = aero.Cl_beta * beta + aero.Cl_p * p_ + aero.Cl_r * r_
-    Cm = aero.Cm_alpha * alpha + aero.Cm_q * q_
-    Cn = aero.Cn_beta * beta + aero.Cn_p * p_ + aero.Cn_r * r_
-    F_aero_b = qbar * veh.S * (-aero.CD * i_w + Cy * j_w + Cz * k_w)
-    M_aero_b = qbar * veh.S * ca.vertcat(Cl * veh.b / 2, Cm * veh.c / 2, Cn * veh.b / 2)
-    if control == "aero":
-        de, dr, da = u[0], u[1], u[2]
-        F_ctrl_b = qbar * veh.S * (aero.Cy_delta_r * dr * j_w + aero.Cz_delta_e * de * k_w)
-        M_ctrl_b = qbar * veh.S * ca.vertcat(veh.b * aero.Cl_delta_a * da, veh.c * aero.Cm_delta_e * de, veh.b * aero.Cn_delta_r * dr)
-        F_aero_total_b = F_aero_b + F_ctrl_b
-        if not params.aerodynamics:
-            F_aero_total_b, M_ctrl_b, M_aero_b = ca.SX.zeros(3), ca.SX.zeros(3), ca.SX.zeros(3)
-        F_vehicle_b, M_vehicle_b = F_aero_total_b, M_aero_b + M_ctrl_b
-    else:
-        F_aero_total_b = F_aero_b if params.aerodynamics else ca.SX.zeros(3)
-        M_aero_b = M_aero_b if params.aerodynamics else ca.SX.zeros(3)
-        F_vehicle_b = F_aero_total_b + u[0:3]
-        M_vehicle_b = M_aero_b + u[3:6]
-
-    # gravity gradient (MacCullagh): torque 3 mu/r^5 r x I r and the matching force on the centre of mass
-    rb = C_bl @ r_abs[0]
-    rn = ca.norm_2(rb)
-    Irb = I @ rb
-    trI = veh.Ixx + veh.Iyy + veh.Izz
-    M_gg = 3 * mu / rn**5 * ca.cross(rb, Irb)
-    F_gg_b = 0.5 * mu * (-3 * trI * rb / rn**5 - 6 * Irb / rn**5 + 15 * ca.dot(rb, Irb) * rb / rn**7)
-    forces[0] = forces[0] + C_bl.T @ (F_vehicle_b + F_gg_b)
-
-    # --- translational dynamics in the rotating local-vertical frame -----------------------------------
-    acc = [forces[j] / masses[j] - 2 * ca.cross(Omega, vel[j]) - ca.cross(Omega, ca.cross(Omega, r_abs[j])) for j in range(n)]
-    xdot_pos, xdot_v = [], []
-    for j in range(n):
-        e1, e2, e3 = frames[j]
-        phi_dot, theta_dot = ang_rates[j]
-        a_rel = acc[j] - (acc[j + 1] if j + 1 < n else 0)
-        # dv/dt|LV = sum vdot_k e_k + sum v_k de_k/dt  ->  vdot_p = e_p . (a_rel - sum_k v_k de_k/dt)
-        ang = ca.vertcat(theta[j], phi[j])
-        rates = ca.vertcat(theta_dot, phi_dot)
-        dframe = sum(vcomp[j][k] * (ca.jacobian(fr, ang) @ rates) for k, fr in enumerate((e1, e2, e3)))
-        rhs = a_rel - dframe
-        xdot_pos += [phi_dot, theta_dot, vcomp[j][2]]
-        xdot_v += [ca.dot(e1, rhs), ca.dot(e2, rhs), ca.dot(e3, rhs)]
-
-    # --- rotational dynamics: body rates relative to the local-vertical frame --------------------------
-    Omega_b = C_bl @ Omega
-    w_abs = w + Omega_b
-    M_total = M_vehicle_b + M_gg
-    wdot = ca.solve(I, M_total - ca.cross(w_abs, I @ w_abs)) + ca.cross(w, Omega_b)
-    euler_dot = euler_rates_matrix(Phi, Theta) @ w
-
-    xdot = ca.vertcat(*xdot_pos, euler_dot, *xdot_v, wdot)
+    xdot, out_exprs = _equations(params, opts, sigma, masses, node_length, x, u, t)
     xdot = ca.cse(xdot)
 
+    time_varying = bool(params.rotating_atmosphere and params.aerodynamics and params.orbit.inclination != 0.0)
     f_t = ca.Function("f", [x, u, t], [xdot], ["x", "u", "t"], ["xdot"])
     f = f_t if time_varying else ca.Function("f", [x, u], [xdot], ["x", "u"], ["xdot"])
-    out_exprs = [
-        ca.horzcat(*pos),
-        ca.vertcat(*tensions),
-        h1,
-        rho,
-        V,
-        qbar,
-        alpha,
-        beta,
-        ca.vertcat(*[altitude(j) for j in range(n)]),
-        C_bl.T @ F_aero_total_b,
-    ]
     outputs = ca.Function("outputs", [x, u, t], out_exprs, ["x", "u", "t"], list(OUTPUT_NAMES))
     sn, su, iname, iunit = _names(n, control)
-    return TetherModel(
-        params=params,
-        n_segments=n,
-        control=control,
-        tension_law=tension_law,
-        tether_mass=mass_mode,
-        f=f,
-        f_t=f_t,
-        outputs=outputs,
-        state_names=sn,
-        state_units=su,
-        input_names=iname,
-        input_units=iunit,
-        masses=masses,
-        sigma=sigma,
-        time_varying=time_varying,
-        x_sym=x,
-        u_sym=u,
-        t_sym=t,
-        xdot_expr=xdot,
-    )
+    return TetherModel(params=params, n_segments=n, control=control, tension_law=tension_law, tether_mass=mass_mode,
+                       f=f, f_t=f_t, outputs=outputs, state_names=sn, state_units=su, input_names=iname,
+                       input_units=iunit, masses=masses, sigma=sigma, time_varying=time_varying,
+                       x_sym=x, u_sym=u, t_sym=t, xdot_expr=xdot)
+
+
+class _Options(NamedTuple):
+    control: str
+    tension_law: str
+    smooth_width: float
+    tether_mass: str
+    theta_kinematics: str
+
+
+def _node_masses(params: SystemParams, n: int, mass_mode: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(sigma, masses, tether length lumped at each node): node j >= 2 carries half of segments j-1 and j,
+    the vehicle node half of segment 1 (when the tether mass is lumped)."""
+    teth = params.tether
+    sigma = np.full(n, teth.length / n)
+    lam = teth.linear_density if mass_mode == "lumped" else 0.0
+    node_length = np.array([0.5 * sigma[0]] + [0.5 * (sigma[j - 1] + sigma[j]) for j in range(1, n)])
+    masses = lam * node_length
+    masses[0] += params.vehicle.mass
+    if np.any(masses <= 0):
+        raise ParameterError(
+            f"`TetherParams.linear_density` must be > 0 when the tether mass is lumped (n={n}); got {teth.linear_density!r}."
+        )
+    return sigma, masses, node_length
+
+
+def _equations(params, opts, sigma, masses, node_length, x, u, t):
+    """xdot (in the paper's state order, before ``cse``) and the output expressions of :data:`OUTPUT_NAMES`."""
+    n = sigma.size
+    orb, teth = params.orbit, params.tether
+    phi = [x[3 * j] for j in range(n)]
+    theta = [x[3 * j + 1] for j in range(n)]
+    vcomp = [x[3 * n + 3 + 3 * j : 3 * n + 6 + 3 * j] for j in range(n)]
+    segs = [dyn.segment_kinematics(phi[j], theta[j], x[3 * j + 2], vcomp[j], sigma[j], opts.theta_kinematics)
+            for j in range(n)]
+    pos, vel, r_abs = dyn.node_kinematics(segs, orb.radius)
+    Omega = ca.DM([0.0, orb.mean_motion, 0.0])  # local-vertical frame rate, LV components (constant)
+    omega_earth = dyn.earth_rotation_lv(orb, t, params.rotating_atmosphere)
+    tensions = [dyn.tension(x[3 * j + 2], teth.EA, sigma[j], opts.tension_law, opts.smooth_width) for j in range(n)]
+    forces = dyn.node_forces(masses, r_abs, tensions, [s.e3 for s in segs], orb.mu)
+    drag_d = teth.diameter * teth.drag_coefficient if opts.tether_mass == "lumped" else 0.0
+    if params.aerodynamics and drag_d > 0:  # tether cross-flow drag on the lumped nodes and the vehicle's half segment
+        for j in range(n):
+            tangent = segs[j].e3 if j == 0 else segs[j - 1].e3 + segs[j].e3
+            vrel = dyn.air_relative_velocity(vel[j], r_abs[j], Omega, omega_earth)
+            rho_j = params.atmosphere.density_expr(dyn.altitude(r_abs[j], orb.earth_radius))
+            forces[j] = forces[j] - dyn.tether_drag(vrel, tangent, rho_j, drag_d, node_length[j])
+
+    Phi, Theta, Psi = x[3 * n], x[3 * n + 1], x[3 * n + 2]
+    w = x[6 * n + 3 : 6 * n + 6]  # (p, q, r) relative to the local-vertical frame
+    veh = params.vehicle
+    inertia = (veh.Ixx, veh.Iyy, veh.Izz)
+    C_bl = dcm_body_from_lv(Phi, Theta, Psi)
+    V, alpha, beta = dyn.wind_angles(C_bl @ dyn.air_relative_velocity(vel[0], r_abs[0], Omega, omega_earth))
+    h1 = dyn.altitude(r_abs[0], orb.earth_radius)
+    rho = params.atmosphere.density_expr(h1)
+    qbar = 0.5 * rho * V**2
+    F_vehicle_b, M_vehicle_b, F_aero_b = dyn.vehicle_loads(opts.control, params.aerodynamics, qbar, veh, params.aero,
+                                                           u, alpha, beta, w)
+    M_gg, F_gg_b = dyn.gravity_gradient(orb.mu, inertia, C_bl @ r_abs[0])
+    forces[0] = forces[0] + C_bl.T @ (F_vehicle_b + F_gg_b)
+
+    acc = dyn.node_accelerations(forces, masses, vel, r_abs, Omega)
+    xdot_pos, xdot_v = [], []
+    for j in range(n):
+        a_rel = acc[j] - (acc[j + 1] if j + 1 < n else 0)
+        pos_dot, v_dot = dyn.segment_rates(phi[j], theta[j], vcomp[j], segs[j], a_rel)
+        xdot_pos += pos_dot
+        xdot_v += v_dot
+    wdot = dyn.body_rate_derivative(inertia, w, C_bl @ Omega, M_vehicle_b + M_gg)
+    euler_dot = euler_rates_matrix(Phi, Theta) @ w
+    xdot = ca.vertcat(*xdot_pos, euler_dot, *xdot_v, wdot)
+    node_alt = ca.vertcat(*[dyn.altitude(r_abs[j], orb.earth_radius) for j in range(n)])
+    outs = [ca.horzcat(*pos), ca.vertcat(*tensions), h1, rho, V, qbar, alpha, beta, node_alt, C_bl.T @ F_aero_b]
+    return xdot, outs

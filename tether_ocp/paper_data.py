@@ -1,4 +1,9 @@
-"""Published values of No & Cochran (JGCD 1994), transcribed from the OCR'd text in shared/paper/.
+"""Published values of No & Cochran (JGCD 1994) and the conversion of our results to the paper's units.
+
+In: nothing (the values are transcribed from the OCR'd text in shared/paper/), or a linear system in
+SI units. Out: numpy arrays of the printed Table 2, its eigenvalues, the equilibrium and initial
+impulses, and :func:`to_paper_units` / :func:`paper_units_scale` (stretches in km, segment
+velocities in km/s, as Table 2 prints them).
 
 Table 2 (system matrix and eigenvalues, n = 1, Table 1 data, equatorial circular orbit of
 6578 km): the matrix is printed to three decimals, with eps in km and the segment velocities in
@@ -14,7 +19,11 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["TABLE2_A", "TABLE2_EIGENVALUES", "PAPER_EQUILIBRIUM_KM", "TABLE2_PRINTED_DECIMALS", "TABLE2_TYPOS", "PAPER_IMPULSE", "paper_perturbed_state"]
+__all__ = ["TABLE2_A", "TABLE2_EIGENVALUES", "PAPER_EQUILIBRIUM_KM", "TABLE2_PRINTED_DECIMALS", "TABLE2_TYPOS", "PAPER_IMPULSE",
+           "paper_perturbed_state", "paper_units_scale", "to_paper_units", "PAPER_UNIT_FACTORS"]
+
+#: Factor from an SI unit to the paper's unit (m -> km, m/s -> km/s); other units are kept.
+PAPER_UNIT_FACTORS = {"m": 1e-3, "m/s": 1e-3}
 
 TABLE2_PRINTED_DECIMALS = 3
 
@@ -54,10 +63,54 @@ PAPER_EQUILIBRIUM_KM = {"x_km": -24.55, "y_km": 0.0, "z_km": -98.73}
 PAPER_IMPULSE = {"theta1_dot": 1e-4, "phi1_dot": 1e-4, "q": 0.01, "r": 0.01}
 
 
+def paper_units_scale(units) -> np.ndarray:
+    """Diagonal T with x_paper = T x_SI: stretches m -> km, segment velocities m/s -> km/s, others unchanged.
+
+    Parameters
+    ----------
+    units : sequence of str
+        SI unit of each coordinate (e.g. ``model.state_units`` or ``lin.state_units``).
+
+    Returns
+    -------
+    ndarray (len(units),)
+    """
+    return np.array([PAPER_UNIT_FACTORS.get(unit, 1.0) for unit in units])
+
+
+def to_paper_units(lin) -> tuple[np.ndarray, np.ndarray]:
+    """(T A T^-1, T B) of a linear system, with T of :func:`paper_units_scale` (the units of Table 2).
+
+    Parameters
+    ----------
+    lin : LinearSystem
+        A linearization (:func:`tether_ocp.linearize`) carrying ``A``, ``B`` and ``state_units``.
+
+    Returns
+    -------
+    A, B : ndarray (nx, nx), ndarray (nx, nu)
+    """
+    T = paper_units_scale(lin.state_units)
+    return T[:, None] * lin.A / T[None, :], T[:, None] * lin.B
+
+
 def paper_perturbed_state(model, x_eq, scale: float = 1.0) -> np.ndarray:
     """`x_eq` with the paper's initial impulses (times `scale`) on segment 1 and the body rates.
 
     theta_dot = v1 / (L cos phi) and phi_dot = -v2 / L give the segment velocities for the angular rates.
+
+    Parameters
+    ----------
+    model : TetherModel
+        The model (for its index maps and segment lengths).
+    x_eq : array_like (nx,)
+        Equilibrium state (SI units).
+    scale : float
+        Multiplies the impulses (1 = the paper's).
+
+    Returns
+    -------
+    ndarray (nx,)
     """
     x0 = np.array(x_eq, dtype=float).copy()
     L = model.sigma[0] + x0[model.idx_eps(1)]

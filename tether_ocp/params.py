@@ -59,8 +59,16 @@ class VehicleParams:
 
     Attributes
     ----------
-    mass : kg.  Ixx, Iyy, Izz : principal moments of inertia about the body axes, kg m^2.
-    S : reference area, m^2.  c : reference chord (pitch), m.  b : reference span (roll, yaw), m.
+    mass : float
+        Vehicle mass (kg).
+    Ixx, Iyy, Izz : float
+        Principal moments of inertia about the body axes (kg m^2); each at most the sum of the other two.
+    S : float
+        Aerodynamic reference area (m^2).
+    c : float
+        Reference chord, for the pitching moment (m).
+    b : float
+        Reference span, for the rolling and yawing moments (m).
     """
 
     mass: float = 400.0
@@ -98,6 +106,23 @@ class AeroCoefficients:
       would leave the elevator without pitch authority), and ``C_lδa``, absent from the table although
       Eq. 13 uses it, is set to ``Cl_delta_a = 1.0`` (same magnitude as the other effectiveness
       entries; an assumption, not a paper value).
+
+    Attributes
+    ----------
+    CD : float
+        Drag coefficient along the relative wind (dimensionless, >= 0).
+    Cy_beta, Cy_p, Cy_r : float
+        Side-force derivatives: per rad of sideslip, and per rad/s of roll and yaw rate.
+    Cz_alpha, Cz_q : float
+        Normal-force derivatives: per rad of angle of attack (the lift slope), per rad/s of pitch rate.
+    Cl_beta, Cl_p, Cl_r : float
+        Rolling-moment derivatives (per rad, per rad/s).
+    Cm_alpha, Cm_q : float
+        Pitching-moment derivatives (per rad, per rad/s): the pitch stiffness and damping.
+    Cn_beta, Cn_p, Cn_r : float
+        Yawing-moment derivatives (per rad, per rad/s).
+    Cy_delta_r, Cz_delta_e, Cl_delta_a, Cm_delta_e, Cn_delta_r : float
+        Control effectiveness per rad of rudder, elevator and aileron deflection (Eq. 13).
     """
 
     CD: float = 2.2
@@ -267,7 +292,23 @@ def paper_equilibrium_altitude_m(orbit: OrbitParams | None = None) -> float:
 def calibrated_params(base: SystemParams, rho0: float, H: float, Cm_alpha: float, h0: float | None = None) -> SystemParams:
     """`base` with an exponential atmosphere (`rho0` at `h0`, scale height `H`) and the given `Cm_alpha`.
 
-    `h0` defaults to the altitude of the paper's printed equilibrium for `base`'s orbit.
+    Parameters
+    ----------
+    base : SystemParams
+        The parameter set to modify.
+    rho0 : float
+        Density at `h0` (kg/m^3).
+    H : float
+        Scale height (m).
+    Cm_alpha : float
+        Pitch stiffness (1/rad).
+    h0 : float, optional
+        Reference altitude (m); defaults to the altitude of the paper's printed equilibrium for
+        `base`'s orbit.
+
+    Returns
+    -------
+    SystemParams
     """
     h0 = paper_equilibrium_altitude_m(base.orbit) if h0 is None else h0
     return replace(base, atmosphere=ExponentialAtmosphere(rho0, h0, H), aero=replace(base.aero, Cm_alpha=Cm_alpha))
