@@ -13,27 +13,31 @@ deflection limits bite, and a radial reel-in 1.8 km up the tether in 400 s (63 m
 equilibrium stretch, so the linear law, whose tether can push, flies it slack; R / 100 and a 200 N
 thruster since it needs ~170 N). Controls: aerodynamic at 10 and 20 deg limits, reaction at 20 N /
 1 N m. The OCP uses N = 100 intervals and 20 s collocation steps, warm-started from the terminal-LQ
-closed loop (saturated when the OCP has limits); its open-loop solution is replayed on the nonlinear
+closed loop (saturated when the OCP has any constraint); its open-loop solution is replayed on the nonlinear
 model with an LQR correcting around it (u = u_ocp - K (x - x_ocp), saturated when limited). The MPC
 re-solves the remaining maneuver every 20 s. Every metric is measured on the nonlinear closed loop.
-Writes ``results/constraint_ablation/`` (summary.json with a ``cases`` list, table.md, figures).
+
+Reproduces: no figure of the paper (it drops both constraints); the maneuvers of Figs. 12-18 and a
+radial one, with the constraints put back. Writes ``results/constraint_ablation/`` (summary.json
+with a ``cases`` list, table.md, figures).
 """
 
 from __future__ import annotations
 
-import sys
 import time
 from dataclasses import asdict, dataclass
+from typing import Literal
 
 import numpy as np
 
-from tether_ocp import (ActuatorLimits, TimeVaryingFeedback, bryson, build_model, find_equilibrium, finite_horizon_lq, linearize, lqr,
-                        paper_1994, simulate)
-from tether_ocp.mpc import LinearMPC, discretize_cost
+from tether_ocp import (ActuatorLimits, TimeVaryingFeedback, build_model, find_equilibrium, finite_horizon_lq, linearize,
+                        lqr, paper_1994, simulate)
+from tether_ocp.metrics import constraint_metrics, quadratic_index
 from tether_ocp.ocp import ControlBounds, OCPSpec, TetherSlack, solve_ocp
 from tether_ocp.plotting import BarPanel, Curve, Panel, bar_grid, time_histories
-from tether_ocp.studies import Progress, provenance, write_results
-from tether_ocp.weights import TERMINAL_LIMITS, max_control_vector, max_state_vector
+from tether_ocp.shrinking_mpc import ShrinkingHorizonMPC
+from tether_ocp.studies import Progress, Summary, main
+from tether_ocp.weights import TERMINAL_LIMITS, maneuver_weights, max_control_vector, max_state_vector
 
 NAME = "constraint_ablation"
 TERMINAL = TERMINAL_LIMITS
@@ -49,14 +53,38 @@ MANEUVERS = {
 CONTROLS = {"aero_10deg": ("aero", np.radians([10.0] * 3)), "aero_20deg": ("aero", np.radians([20.0] * 3)),
             "thrust_20N": ("thrust", np.array([20.0, 20.0, 20.0, 1.0, 1.0, 1.0])),
             "thrust_200N": ("thrust", np.array([200.0, 200.0, 200.0, 1.0, 1.0, 1.0]))}
-CONTROLLERS = ("LQ ideal", "LQ saturated", "OCP unconstrained", "OCP limits", "OCP slack", "OCP limits+slack", "MPC limits+slack")
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    """One controller of the ablation: its kind and which of the paper's two constraints it respects.
+
+    kind "lq": the terminal LQ law (`limits`: saturated in the simulation); "ocp": the OCP replayed with an LQR
+    around it (`limits`: ControlBounds and a saturated replay, `slack`: eps >= 0 at every collocation point);
+    "mpc": the shrinking-horizon linear MPC (`limits`: input bounds, `slack`: eps >= 0 on every predicted state).
+    """
+
+    kind: Literal["lq", "ocp", "mpc"]
+    limits: bool = False
+    slack: bool = False
+
+
+CONTROLLERS = {
+    "LQ ideal": ControllerSpec("lq"),
+    "LQ saturated": ControllerSpec("lq", limits=True),
+    "OCP unconstrained": ControllerSpec("ocp"),
+    "OCP limits": ControllerSpec("ocp", limits=True),
+    "OCP slack": ControllerSpec("ocp", slack=True),
+    "OCP limits+slack": ControllerSpec("ocp", limits=True, slack=True),
+    "MPC limits+slack": ControllerSpec("mpc", limits=True, slack=True),
+}
 
 
 @dataclass(frozen=True)
 class Config:
     maneuvers: tuple[str, ...] = tuple(MANEUVERS)
     controls: tuple[str, ...] = tuple(CONTROLS)
-    controllers: tuple[str, ...] = CONTROLLERS
+    controllers: tuple[str, ...] = tuple(CONTROLLERS)
     N: int = 100  # OCP intervals (piecewise-constant controls)
     collocation_step_s: float = 20.0  # Gauss-Legendre collocation step of the OCP (3 points), s
     ocp_max_iter: int = 150
@@ -67,52 +95,37 @@ class Config:
 QUICK = Config(maneuvers=("radial_reel_in",), controls=("thrust_200N",), controllers=("LQ ideal", "OCP limits+slack", "MPC limits+slack"), N=20)
 
 
-#: OSQP settings of the maneuver MPC. The terminal weight S_f (1/(0.01 deg)^2-type) makes these QPs badly scaled:
-#: at LinearMPC's default eps 3e-5 the first moves are inaccurate enough that even on the nominal linear plant the
-#: closed loop ends at half the target angle; tight tolerances with polishing follow the plan
-MPC_ACCURACY = dict(eps_abs=1e-9, eps_rel=1e-9, polish=True, max_iter=200000)
+def run(cfg: Config = Config()) -> Summary:
+    started = time.perf_counter()
+    combos = [(mv, ck, ct) for mv in cfg.maneuvers for ck in cfg.controls if ck in MANEUVERS[mv][2] for ct in cfg.controllers]
+    prog = Progress(NAME, len(combos))
+    cases, trajs = [], {}
+    for mv, ck, ct in combos:
+        prog.step(f"{mv}, {ck}, {ct}")
+        rec, tr = run_case(mv, ck, ct, cfg)
+        cases.append(rec)
+        if tr is not None and tr.success:
+            trajs[(mv, ck, ct)] = tr
+    return Summary(NAME, {"config": asdict(cfg), "cases": cases}, trajs, started=started)
 
 
-class ShrinkingHorizonMPC:
-    """Linear MPC (OSQP) on the terminal index of Eq. 20: at sample k the horizon is the rest of the maneuver.
+@dataclass(frozen=True)
+class Case:
+    """One maneuver and control set: model, operating point, linear model and the index of Eq. 20."""
 
-    Stage cost on deviations from the equilibrium (z_r = 0, the sampled Q and R of the terminal LQ), terminal
-    cost S_f on the miss at t_f, deflection/thrust bounds and eps >= 0 on every predicted state. A receding
-    horizon that tracks a path to the target fails here: holding a displaced tether needs a steady force that
-    aerodynamic control cannot produce (the maneuvers study), so the MPC must, like the terminal LQ, aim at t_f
-    and let the tether swing. LinearMPC fixes its horizon at construction, so one is built per horizon length
-    (setup time reported separately).
-    """
-
-    def __init__(self, lin, Q, R, S_f, z_f, eq, t_f, dt, limits, x_min):
-        self.sample_time, self.t_f, self.eq, self.z_f = dt, t_f, eq, z_f
-        self.n_steps = int(round(t_f / dt))
-        self.Qd, self.Rd, self.Nd = discretize_cost(lin.A, lin.B, Q + 1e-9 * np.eye(lin.A.shape[0]), R, dt)
-        self.args = dict(dt=dt, x_eq=eq.x, u_eq=eq.u, u_min=limits.u_min, u_max=limits.u_max, x_min=x_min, terminal=S_f, **MPC_ACCURACY)
-        self.lin, self.steps, self.setup_time = lin, [], 0.0
-
-    def __call__(self, t, x):
-        k = min(int(round(t / self.sample_time)), self.n_steps - 1)
-        H = self.n_steps - k
-        t0 = time.perf_counter()
-        mpc = LinearMPC(self.lin.A, self.lin.B, self.Qd, self.Rd, N=self.Nd, horizon=H, **self.args)
-        self.setup_time += time.perf_counter() - t0
-        x_ref = np.tile(self.eq.x, (H + 1, 1))
-        x_ref[-1] += self.z_f
-        st = mpc.step(np.asarray(x, float), x_ref)
-        self.steps.append(st)
-        return st.u
-
-    def active(self, st):
-        names = []
-        if np.any(np.isclose(st.u, self.args["u_min"]) | np.isclose(st.u, self.args["u_max"])):
-            names.append("control_bounds")
-        if st.success and np.any(st.predicted_x[:, np.isfinite(self.args["x_min"])] <= 1e-6):
-            names.append("slack")
-        return names
+    model: object
+    eq: object
+    lin: object
+    Q: np.ndarray
+    R: np.ndarray
+    S_f: np.ndarray
+    z_f: np.ndarray
+    t_f: float
+    limits: ActuatorLimits
+    K_hold: np.ndarray  # the LQR that corrects around an OCP solution on replay
 
 
-def setup(maneuver, control_key):
+def setup(maneuver, control_key) -> Case:
     control, umax = CONTROLS[control_key]
     model = build_model(paper_1994(), 1, control)
     eq = find_equilibrium(model)
@@ -121,116 +134,90 @@ def setup(maneuver, control_key):
     z_f = np.zeros(model.nx)
     for name, v in changes.items():
         z_f[model.state_names.index(name)] = v
-    Qb, R = bryson(max_state_vector(model, eq.x), max_control_vector(model))
+    Qb, R, S_f = maneuver_weights(model, eq.x, TERMINAL)
     if maneuver == "radial_reel_in":
         R = 1e-2 * R  # a reel-in by thrust needs ~170 N at the end; the default 2 N Bryson scale would refuse to move
-    S_f = np.diag(1.0 / max_state_vector(model, eq.x, TERMINAL) ** 2)
-    limits = ActuatorLimits.symmetric(umax)
-    K_hold = lqr(lin.A, lin.B, Qb, R).K  # the LQR that corrects around an OCP solution on replay
-    return model, eq, lin, 1e-3 * Qb, R, S_f, z_f, t_f, limits, K_hold
-
-
-def index_cost(t, dx, du, Q, R, S_f, z_f):
-    run = np.einsum("ti,ij,tj->t", dx, Q, dx) + np.einsum("ti,ij,tj->t", du, R, du)
-    miss = dx[-1] - z_f
-    return float(0.5 * miss @ S_f @ miss + 0.5 * np.trapezoid(run, t))
-
-
-def metrics(model, eq, traj, Q, R, S_f, z_f, t_f, limits, changes):
-    t = traj.t
-    dx, du = traj.x - eq.x, traj.u_applied - eq.u
-    eps = traj.x[:, model.idx_eps_all]
-    T = traj.outputs["tensions"]
-    at_limit = np.any(np.abs(traj.u_applied) >= limits.u_max * (1 - 1e-6), axis=1)
-    over = np.maximum(np.abs(traj.u_commanded) - limits.u_max, 0.0).sum(axis=1)
-    return {
-        "cost": index_cost(t, dx, du, Q, R, S_f, z_f),
-        "final_miss": {n: float(dx[-1, model.state_names.index(n)] - v) for n, v in changes.items()},
-        "max_abs_u": dict(zip(model.input_names, np.max(np.abs(traj.u_applied), axis=0))),
-        "max_abs_u_commanded": dict(zip(model.input_names, np.max(np.abs(traj.u_commanded), axis=0))),
-        "time_at_limit_s": float(np.trapezoid(at_limit.astype(float), t)),
-        "min_eps_m": float(eps.min()), "min_tension_N": float(T.min()),
-        "slack_violation_m_s": float(np.trapezoid(np.maximum(-eps, 0.0).sum(axis=1), t)),
-        "limit_violation_commanded_u_s": float(np.trapezoid(over, t)),
-    }
-
-
-def replay(model, eq, t_nodes, x_nodes, u_nodes, K, limits, T):
-    """The OCP solution on the nonlinear model: u = u_ocp(t) - K (x - x_ocp(t)), saturated by `limits`."""
-    u_ext = np.vstack([u_nodes, u_nodes[-1:]])
-    k = u_ext - eq.u + (x_nodes - eq.x) @ K.T
-    law = TimeVaryingFeedback(t_nodes, np.repeat(K[None], t_nodes.size, axis=0), k, eq.x, eq.u, limits=limits)
-    return simulate(model, eq.x, T, law, dt_output=min(5.0, T / 100))
+    return Case(model, eq, lin, 1e-3 * Qb, R, S_f, z_f, t_f, ActuatorLimits.symmetric(umax), lqr(lin.A, lin.B, Qb, R).K)
 
 
 def run_case(maneuver, control_key, controller, cfg):
-    model, eq, lin, Q, R, S_f, z_f, t_f, limits, K_hold = setup(maneuver, control_key)
-    changes = MANEUVERS[maneuver][0]
-    rec = {"maneuver": maneuver, "control": control_key, "control_kind": model.control, "controller": controller,
-           "limits": dict(zip(model.input_names, limits.u_max)), "t_f_s": t_f, "active_constraints": []}
+    """One controller on one maneuver: its law, the nonlinear closed loop, and the metrics measured on it."""
+    case = setup(maneuver, control_key)
+    spec = CONTROLLERS[controller]
+    rec = {"maneuver": maneuver, "control": control_key, "control_kind": case.model.control, "controller": controller,
+           "limits": dict(zip(case.model.input_names, case.limits.u_max)), "t_f_s": case.t_f, "active_constraints": []}
     t0 = time.perf_counter()
-    lq = finite_horizon_lq(lin.A, lin.B, Q, R, S_f=S_f, z_f=z_f, t_f=t_f, grid_step=t_f / 400)
-    traj, solver = None, {"success": True, "status": "n/a", "message": "", "solve_time_s": 0.0}
-    if controller in ("LQ ideal", "LQ saturated"):
-        lim = limits if controller == "LQ saturated" else None
-        law = TimeVaryingFeedback(lq.t, lq.K_grid, lq.k_grid, eq.x, eq.u, limits=lim)
-        solver["solve_time_s"] = time.perf_counter() - t0
-        traj = simulate(model, eq.x, t_f, law, dt_output=min(cfg.dt_output, t_f / 100))
-    elif controller.startswith("OCP"):
-        cons = []
-        if "limits" in controller:
-            cons.append(ControlBounds(limits.u_min, limits.u_max))
-        if "slack" in controller:
-            cons.append(TetherSlack(intermediate=True))
-        nodes = np.linspace(0.0, t_f, cfg.N + 1)
-        warm = simulate(model, eq.x, t_f, TimeVaryingFeedback(lq.t, lq.K_grid, lq.k_grid, eq.x, eq.u, limits=limits if cons else None),
-                        t_eval=nodes)
-        ws = (warm.x, warm.u_applied[:-1]) if warm.success else None
-        sub = max(1, int(round(t_f / cfg.N / cfg.collocation_step_s)))
-        spec = OCPSpec(t_f=t_f, N=cfg.N, x0=eq.x, x_eq=eq.x, u_eq=eq.u, Q=Q, R=R, S_f=S_f, z_f=z_f, constraints=tuple(cons), substeps=sub,
-                       state_scale=max_state_vector(model, eq.x), control_scale=max_control_vector(model), warm_start=ws,
-                       max_iter=cfg.ocp_max_iter)
-        res = solve_ocp(model, spec)
-        solver = {"success": res.success, "status": res.status, "message": res.message, "solve_time_s": res.solve_time,
-                  "iterations": res.iterations, "predicted_cost": res.cost, "activity": res.activity}
-        rec["active_constraints"] = [a["name"] for a in res.activity if a["n_active"] > 0]
-        if res.success:
-            traj = replay(model, eq, res.t, res.x, res.u, K_hold, limits if "limits" in controller else None, t_f)
-    else:  # shrinking-horizon linear MPC with both constraints on the index of Eq. 20 (see ShrinkingHorizonMPC)
-        x_min = np.full(model.nx, -np.inf)
-        x_min[model.idx_eps_all] = 0.0
-        mpc = ShrinkingHorizonMPC(lin, Q, R, S_f, z_f, eq, t_f, cfg.mpc_dt, limits, x_min)
-        traj = simulate(model, eq.x, t_f, mpc, dt_output=min(cfg.dt_output, t_f / 100), limits=limits)
-        steps = mpc.steps
-        solver = {"success": bool(steps and all(s.success for s in steps)), "status": ",".join(sorted({s.status for s in steps})),
-                  "message": f"{sum(not s.success for s in steps)} of {len(steps)} steps not solved",
-                  "solve_time_s": float(sum(s.solve_time for s in steps)), "median_step_s": float(np.median([s.solve_time for s in steps])),
-                  "setup_time_s": mpc.setup_time}
-        rec["active_constraints"] = sorted({name for s in steps for name in mpc.active(s)})
+    lq = finite_horizon_lq(case.lin.A, case.lin.B, case.Q, case.R, S_f=case.S_f, z_f=case.z_f, t_f=case.t_f, grid_step=case.t_f / 400)
+    fly = {"lq": fly_lq, "ocp": fly_ocp, "mpc": fly_mpc}[spec.kind]
+    traj, solver, active = fly(case, spec, lq, cfg, t0)
+    rec["active_constraints"] = active
     rec["solver"] = solver
     rec["wall_time_s"] = time.perf_counter() - t0
     rec["simulation_success"] = bool(traj is not None and traj.success)
     rec["success"] = bool(solver["success"] and rec["simulation_success"])
     if traj is not None and traj.success:
-        rec["metrics"] = metrics(model, eq, traj, Q, R, S_f, z_f, t_f, limits, changes)
+        rec["metrics"] = metrics(case, traj, MANEUVERS[maneuver][0])
     return rec, traj
 
 
-def run(cfg: Config = Config(), progress: Progress | None = None):
-    started = time.perf_counter()
-    combos = [(mv, ck, ct) for mv in cfg.maneuvers for ck in cfg.controls if ck in MANEUVERS[mv][2] for ct in cfg.controllers]
-    prog = progress or Progress(NAME, len(combos))
-    cases, trajs = [], {}
-    for mv, ck, ct in combos:
-        prog.step(f"{mv}, {ck}, {ct}")
-        rec, tr = run_case(mv, ck, ct, cfg)
-        cases.append(rec)
-        if tr is not None and tr.success:
-            trajs[(mv, ck, ct)] = tr
-    return {"config": asdict(cfg), "cases": cases, "provenance": provenance(started)}, trajs
+def fly_lq(case: Case, spec: ControllerSpec, lq, cfg: Config, t0: float):
+    """The terminal LQ law, saturated in the simulation when `spec.limits`."""
+    law = TimeVaryingFeedback.from_lq(lq, case.eq, limits=case.limits if spec.limits else None)
+    solver = {"success": True, "status": "n/a", "message": "", "solve_time_s": time.perf_counter() - t0}
+    return simulate(case.model, case.eq.x, case.t_f, law, dt_output=min(cfg.dt_output, case.t_f / 100)), solver, []
 
 
-def table_markdown(s) -> str:
+def fly_ocp(case: Case, spec: ControllerSpec, lq, cfg: Config, t0: float):
+    """The OCP (warm-started from the LQ closed loop), replayed on the nonlinear model with the LQR correcting around it."""
+    model, eq, t_f = case.model, case.eq, case.t_f
+    cons = ([ControlBounds(case.limits.u_min, case.limits.u_max)] if spec.limits else []) + ([TetherSlack(intermediate=True)] if spec.slack else [])
+    warm = simulate(model, eq.x, t_f, TimeVaryingFeedback.from_lq(lq, eq, limits=case.limits if cons else None), t_eval=np.linspace(0.0, t_f, cfg.N + 1))
+    spec_ocp = OCPSpec(t_f=t_f, N=cfg.N, x0=eq.x, x_eq=eq.x, u_eq=eq.u, Q=case.Q, R=case.R, S_f=case.S_f, z_f=case.z_f, constraints=tuple(cons),
+                       substeps=max(1, int(round(t_f / cfg.N / cfg.collocation_step_s))), state_scale=max_state_vector(model, eq.x),
+                       control_scale=max_control_vector(model), warm_start=(warm.x, warm.u_applied[:-1]) if warm.success else None,
+                       max_iter=cfg.ocp_max_iter)
+    res = solve_ocp(model, spec_ocp)
+    solver = {"success": res.success, "status": res.status, "message": res.message, "solve_time_s": res.solve_time,
+              "iterations": res.iterations, "predicted_cost": res.cost, "activity": res.activity}
+    active = [a["name"] for a in res.activity if a["n_active"] > 0]
+    if not res.success:
+        return None, solver, active
+    law = TimeVaryingFeedback.tracking(res.trajectory, case.K_hold, eq.x, eq.u, limits=case.limits if spec.limits else None)
+    return simulate(model, eq.x, t_f, law, dt_output=min(5.0, t_f / 100)), solver, active
+
+
+def fly_mpc(case: Case, spec: ControllerSpec, lq, cfg: Config, t0: float):
+    """The shrinking-horizon linear MPC on the index of Eq. 20, re-solved every `cfg.mpc_dt`."""
+    model = case.model
+    x_min = np.full(model.nx, -np.inf)
+    if spec.slack:
+        x_min[model.idx_eps_all] = 0.0
+    limits = case.limits if spec.limits else ActuatorLimits.symmetric(np.full(model.nu, np.inf))
+    mpc = ShrinkingHorizonMPC(case.lin, case.Q, case.R, case.S_f, case.z_f, case.eq, case.t_f, cfg.mpc_dt, limits, x_min)
+    traj = simulate(model, case.eq.x, case.t_f, mpc, dt_output=min(cfg.dt_output, case.t_f / 100), limits=limits)
+    steps = mpc.steps
+    solver = {"success": bool(steps and all(s.success for s in steps)), "status": ",".join(sorted({s.status for s in steps})),
+              "message": f"{sum(not s.success for s in steps)} of {len(steps)} steps not solved",
+              "solve_time_s": float(sum(s.solve_time for s in steps)), "median_step_s": float(np.median([s.solve_time for s in steps])),
+              "setup_time_s": mpc.setup_time}
+    return traj, solver, sorted({name for s in steps for name in mpc.active(s)})
+
+
+def metrics(case: Case, traj, changes: dict) -> dict:
+    """Cost, miss, control use and the two constraints' violations on the nonlinear closed loop."""
+    model, eq = case.model, case.eq
+    dx, du = traj.x - eq.x, traj.u_applied - eq.u
+    return {
+        "cost": quadratic_index(traj.t, dx, du, case.Q, case.R, case.S_f, case.z_f),
+        "final_miss": {n: float(dx[-1, model.state_names.index(n)] - v) for n, v in changes.items()},
+        "max_abs_u": dict(zip(model.input_names, np.max(np.abs(traj.u_applied), axis=0))),
+        "max_abs_u_commanded": dict(zip(model.input_names, np.max(np.abs(traj.u_commanded), axis=0))),
+        **constraint_metrics(traj, case.limits.u_max),
+    }
+
+
+def tables(summary: Summary) -> dict[str, str]:
+    s = summary.record
     L = ["# Constraint ablation (nonlinear closed loop, faithful Table 1 preset, n = 1)", "",
          "Miss: the largest final miss over the target states (deg for angles, m for stretch). Violations are amount x time: "
          "slack in m s (eps < 0), limits in (commanded - bound) x s.", "",
@@ -249,10 +236,11 @@ def table_markdown(s) -> str:
         L.append(f"| {c['maneuver']} | {c['control']} | {c['controller']} | {'yes' if c['success'] else 'no'} | {m['cost']:.4g} | {mv} | {ustr} | "
                  f"{m['time_at_limit_s']:.0f} | {m['min_eps_m']:.1f} | {m['min_tension_N']:.2f} | {m['slack_violation_m_s']:.3g} | "
                  f"{m['limit_violation_commanded_u_s']:.3g} | {c['solver']['solve_time_s']:.2f} | {', '.join(c['active_constraints']) or '-'} |")
-    return "\n".join(L) + "\n"
+    return {"table.md": "\n".join(L) + "\n"}
 
 
-def figures(s, trajs, cfg):
+def figures(summary: Summary):
+    s, trajs = summary.record, summary.data
     deg = np.degrees
     for mv, ck in sorted({(a, b) for a, b, _ in trajs}):
         panels = []
@@ -299,11 +287,5 @@ def cost_and_miss_figure(s):
     return bar_grid(panels, "Constraint ablation: cost and final miss per case, nonlinear closed loop (no bar = failed)", ncols=4)
 
 
-def main(cfg: Config = Config()) -> None:
-    prog = Progress(NAME)
-    summary, trajs = run(cfg, prog)
-    write_results(NAME, summary, figures(summary, trajs, cfg), {"table.md": table_markdown(summary)}, prog)
-
-
 if __name__ == "__main__":
-    main(QUICK if "--quick" in sys.argv else Config())
+    main(NAME, run, Config(), QUICK, figures=figures, tables=tables)

@@ -1,28 +1,33 @@
 """Maneuvers with the finite-horizon terminal LQ controller (paper Eqs. 20-23, Figs. 12-18).
 
 Question: can the linear terminal controller move the vehicle to a new position on the nonlinear
-model? Maneuver 1 changes the in-plane and out-of-plane angles each by 1 deg in 2000 s, maneuver 2
-by 2 deg in 3000 s, with every other state kept at its (initial) equilibrium value; equatorial
-circular orbit, still air; aerodynamic and reaction control; faithful and calibrated presets. After
-t_f the vehicle is held at the target by an LQR about the trim found with the controls free (the
-target is not a natural equilibrium). Is the paper's observation (the vehicle first pushed forward,
-then rearward) reproduced? And how does the terminal-only index (Eq. 20) compare with a tracking
-index (a smooth reference z_r from the initial to the target position)? Writes ``results/maneuvers/``.
+model? Is the paper's observation (the vehicle first pushed forward, then rearward) reproduced?
+And how does the terminal-only index (Eq. 20) compare with a tracking index (a smooth reference
+z_r from the initial to the target position)?
+
+Setup: maneuver 1 changes the in-plane and out-of-plane angles each by 1 deg in 2000 s, maneuver 2
+by 2 deg in 3000 s, with every other state kept at its (initial) equilibrium value; n = 1,
+equatorial circular orbit, still air; aerodynamic and reaction control; faithful and calibrated
+presets. After t_f the vehicle is held at the target by an LQR about the trim found with the
+controls free (the target is not a natural equilibrium).
+
+Reproduces: Figs. 12-17 (tether angles, stretch, attitude) and Fig. 18 (controls). Writes
+``results/maneuvers/``.
 """
 
 from __future__ import annotations
 
-import sys
 import time
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass
 
 import numpy as np
 
 from tether_ocp import (StateFeedback, TimeVaryingFeedback, bryson, build_model, find_equilibrium, finite_horizon_lq, linearize, lqr,
                         paper_1994, paper_1994_calibrated, polynomial_tracking_lq, simulate)
+from tether_ocp.metrics import quadratic_index
 from tether_ocp.plotting import Curve, Panel, bar_chart, time_histories
-from tether_ocp.studies import Progress, provenance, write_results
-from tether_ocp.weights import DEFAULT_CONTROL_LIMITS, TERMINAL_LIMITS, StateLimits, max_control_vector, max_state_vector
+from tether_ocp.studies import Progress, Summary, main
+from tether_ocp.weights import DEFAULT_CONTROL_LIMITS, TERMINAL_LIMITS, maneuver_weights, max_control_vector, max_state_vector, tether_weighted
 
 NAME = "maneuvers"
 PRESETS = {"faithful": paper_1994, "calibrated": paper_1994_calibrated}
@@ -48,120 +53,11 @@ class Config:
 QUICK = Config(presets=("faithful",), maneuvers=("maneuver_1",), controls=("aero",), hold_time=100.0, dt_output=20.0, grid_step=20.0)
 
 
-def smoothstep(tau):
-    tau = np.clip(tau, 0.0, 1.0)
-    return tau * tau * (3.0 - 2.0 * tau)
-
-
-def trajectory_cost(t, dx, du, Q, R, S_f, z_f, z_r=None):
-    """The index of Eq. 16 evaluated on a (nonlinear) trajectory: trapezoid rule on the output grid."""
-    e = dx if z_r is None else dx - np.array([z_r(tk) for tk in t])
-    run = np.einsum("ti,ij,tj->t", e, Q, e) + np.einsum("ti,ij,tj->t", du, R, du)
-    miss = dx[-1] - z_f
-    return float(0.5 * miss @ S_f @ miss + 0.5 * np.trapezoid(run, t))
-
-
-def run_case(preset, maneuver, control, index, cfg):
-    params = PRESETS[preset]()
-    model = build_model(params, 1, control)
-    eq = find_equilibrium(model)
-    lin = linearize(model, eq)
-    dtheta, t_f = MANEUVERS[maneuver]
-    z_f = np.zeros(model.nx)
-    z_f[model.idx_theta(1)] = z_f[model.idx_phi(1)] = np.radians(dtheta)
-    Qb, R = bryson(max_state_vector(model, eq.x), max_control_vector(model))
-    S_f = np.diag(1.0 / max_state_vector(model, eq.x, TERMINAL) ** 2)
-    t0 = time.perf_counter()
-    if index == "terminal":
-        Q, z_r = cfg.running_weight * Qb, None
-        lq = finite_horizon_lq(lin.A, lin.B, Q, R, S_f=S_f, z_f=z_f, t_f=t_f, grid_step=cfg.grid_step)
-    else:
-        # smoothstep reference z_r = z_f (3 tau^2 - 2 tau^3), tracked exactly through its polynomial generator
-        Q = cfg.running_weight * Qb
-        for i in (model.idx_theta(1), model.idx_phi(1)):
-            Q[i, i] += 1.0 / np.radians(cfg.tracking_tolerance_deg) ** 2
-        z_r = lambda t: z_f * smoothstep(t / t_f)  # noqa: E731
-        lq = polynomial_tracking_lq(lin.A, lin.B, Q, R, S_f=S_f, z_f=z_f, t_f=t_f, grid_step=cfg.grid_step,
-                                    z_r_coeffs=np.stack([0 * z_f, 0 * z_f, 3 * z_f, -2 * z_f]))
-    t_design = time.perf_counter() - t0
-    # hold: trim at the target with the controls free (continuation from the initial equilibrium), then an LQR about it
-    held = {"theta_1": eq.x[model.idx_theta(1)] + np.radians(dtheta), "phi_1": eq.x[model.idx_phi(1)] + np.radians(dtheta)}
-    trim = find_equilibrium(model, held=held, controls="free", x0=eq.x)
-    limit = DEFAULT_CONTROL_LIMITS[control]
-    trim_out = model.evaluate_outputs(trim.x, trim.u)
-    credible = bool(trim.success and abs(trim_out["alpha"]) <= np.radians(MAX_TRIM_ANGLE_DEG)
-                    and abs(trim_out["beta"]) <= np.radians(MAX_TRIM_ANGLE_DEG))
-    hold = None
-    if credible:
-        lin_t = linearize(model, trim)
-        d = StateLimits()
-        Qh, Rh = bryson(max_state_vector(model, trim.x, replace(d, tether_angle=d.tether_angle / 4, tether_rate=d.tether_rate / 4,
-                                                                  stretch=d.stretch / 4, stretch_rate=d.stretch_rate / 4)),
-                        max_control_vector(model))
-        hold = StateFeedback(lqr(lin_t.A, lin_t.B, Qh, Rh).K, trim.x, trim.u)
-    # phase 1: the terminal (or tracking) law on [0, t_f]; phase 2: the hold law (the model is time-invariant here)
-    if model.time_varying:
-        raise ValueError("the maneuver study assumes a time-invariant model (equatorial orbit, still air)")
-    law = TimeVaryingFeedback(lq.t, lq.K_grid, lq.k_grid, eq.x, eq.u)
-    traj = simulate(model, eq.x, t_f, law, t_eval=np.unique(np.concatenate([np.arange(0.0, t_f, cfg.dt_output), [t_f]])))
-    if traj.success and hold is not None and cfg.hold_time > 0:
-        ph2 = simulate(model, traj.x[-1], cfg.hold_time, hold, dt_output=cfg.dt_output)
-        if ph2.success:
-            traj = _concatenate(traj, ph2, t_f)
-    rec = {"preset": preset, "maneuver": maneuver, "control": control, "index": index,
-           "angle_change_deg": dtheta, "t_f_s": t_f,
-           "weights": {"S_f_diag": np.diag(S_f), "Q_diag": np.diag(Q), "R_diag": np.diag(R),
-                       "how": ("Bryson's rule: R from tether_ocp.weights.DEFAULT_CONTROL_LIMITS; Q = "
-                               + (f"{cfg.running_weight:g} x Bryson(StateLimits()) on x (Eq. 20)" if index == "terminal"
-                                  else f"({cfg.running_weight:g} x Bryson(StateLimits()) + 1/({cfg.tracking_tolerance_deg:g} deg)^2 on theta_1, phi_1) "
-                                       "on x - z_r, z_r a smoothstep from 0 to z_f")
-                               + "; S_f = Bryson of the terminal tolerances TERMINAL")},
-           "design": {"method": lq.method, "success": lq.success, "message": lq.message, "solve_time_s": t_design,
-                      "predicted_cost_linear": float(lq.cost(np.zeros(model.nx)))},
-           "trim": {"success": trim.success, "message": trim.message, "u": dict(zip(model.input_names, trim.u)),
-                    "within_default_limits": bool(np.all(np.abs(trim.u) <= limit)),
-                    "limits": dict(zip(model.input_names, limit)),
-                    "alpha_deg": float(np.degrees(trim_out["alpha"])), "beta_deg": float(np.degrees(trim_out["beta"])),
-                    "attitude_change_deg": dict(zip(("Phi", "Theta", "Psi"), np.degrees(trim.x[model.idx_euler] - eq.x[model.idx_euler]))),
-                    "credible": credible,
-                    "hold": ("LQR about the trim after t_f" if hold is not None else
-                             f"none: no credible trim (needs |alpha|, |beta| <= {MAX_TRIM_ANGLE_DEG:g} deg)")},
-           "simulation_success": traj.success, "simulation_message": traj.message}
-    if not traj.success:
-        return rec, None, eq, model
-    i_f = int(np.argmin(np.abs(traj.t - t_f)))
-    dx = traj.x - eq.x
-    du = traj.u_applied - eq.u
-    during = traj.t <= t_f
-    x_rel = traj.outputs["positions"][:, 0, 0] - traj.outputs["positions"][0, 0, 0]
-    i_max = int(np.argmax(x_rel[during]))
-    rec.update({
-        "miss_at_t_f_deg": {"theta_1": float(np.degrees(dx[i_f, model.idx_theta(1)]) - dtheta),
-                            "phi_1": float(np.degrees(dx[i_f, model.idx_phi(1)]) - dtheta)},
-        "miss_end_of_hold_deg": {"theta_1": float(np.degrees(dx[-1, model.idx_theta(1)]) - dtheta),
-                                 "phi_1": float(np.degrees(dx[-1, model.idx_phi(1)]) - dtheta)},
-        "peak_control": dict(zip(model.input_names, np.max(np.abs(traj.u_applied[during]), axis=0))),
-        "peak_attitude_deg": dict(zip(("Phi", "Theta", "Psi"), np.degrees(np.max(np.abs(dx[during][:, model.idx_euler]), axis=0)))),
-        "cost_nonlinear": trajectory_cost(traj.t[during], dx[during], du[during], Q, R, S_f, z_f, z_r),
-        "forward_then_rearward": {"reproduced": bool(x_rel[during][i_max] > 0 and x_rel[i_f] < 0 and i_max > 0),
-                                  "max_forward_m": float(x_rel[during][i_max]), "at_s": float(traj.t[i_max]),
-                                  "final_x_change_m": float(x_rel[i_f])},
-    })
-    return rec, traj, eq, model
-
-
-def _concatenate(a, b, t_shift):
-    """Two trajectories back to back (b's time shifted by `t_shift`, its first sample dropped)."""
-    outputs = {k: np.concatenate([a.outputs[k], b.outputs[k][1:]]) for k in a.outputs}
-    return replace(a, t=np.concatenate([a.t, b.t[1:] + t_shift]), x=np.vstack([a.x, b.x[1:]]),
-                   u_applied=np.vstack([a.u_applied, b.u_applied[1:]]), u_commanded=np.vstack([a.u_commanded, b.u_commanded[1:]]),
-                   outputs=outputs, message=f"{a.message}; then {b.message}")
-
-
-def run(cfg: Config = Config(), progress: Progress | None = None):
+def run(cfg: Config = Config()) -> Summary:
     started = time.perf_counter()
     cases = [(p, mv, c, ix) for p in cfg.presets for mv in cfg.maneuvers for c in cfg.controls for ix in ("terminal", "tracking")]
-    prog = progress or Progress(NAME, len(cases))
+    prog = Progress(NAME, len(cases))
+    # --- every maneuver, control and index on the nonlinear model
     runs, trajs = [], {}
     for p, mv, c, ix in cases:
         prog.step(f"{p}, {mv}, {c} control, {ix} index")
@@ -169,6 +65,118 @@ def run(cfg: Config = Config(), progress: Progress | None = None):
         runs.append(rec)
         if tr is not None:
             trajs[(p, mv, c, ix)] = (tr, eq, model)
+    # --- the terminal index against the tracking index, case by case
+    record = {"config": asdict(cfg), "maneuvers": {k: {"angle_change_deg": a, "t_f_s": tf} for k, (a, tf) in MANEUVERS.items()},
+              "terminal_tolerances": asdict(TERMINAL), "runs": runs, "terminal_vs_tracking": terminal_vs_tracking(runs)}
+    return Summary(NAME, record, dict(trajs=trajs, config=cfg), started=started)
+
+
+def run_case(preset, maneuver, control, index, cfg):
+    """One maneuver on the nonlinear model: the terminal (or tracking) LQ law to t_f, then the LQR hold about the trim."""
+    model = build_model(PRESETS[preset](), 1, control)
+    if model.time_varying:
+        raise ValueError("the maneuver study assumes a time-invariant model (equatorial orbit, still air)")
+    eq = find_equilibrium(model)
+    dtheta, t_f = MANEUVERS[maneuver]
+    z_f = np.zeros(model.nx)
+    z_f[model.idx_theta(1)] = z_f[model.idx_phi(1)] = np.radians(dtheta)
+    t0 = time.perf_counter()
+    lq, Q, R, S_f, z_r = design(model, eq, z_f, t_f, index, cfg)
+    t_design = time.perf_counter() - t0
+    trim, hold = hold_about_trim(model, eq, dtheta)
+    # phase 1: the terminal (or tracking) law on [0, t_f]; phase 2: the hold law (the model is time-invariant here)
+    traj = simulate(model, eq.x, t_f, TimeVaryingFeedback.from_lq(lq, eq),
+                    t_eval=np.unique(np.concatenate([np.arange(0.0, t_f, cfg.dt_output), [t_f]])))
+    if traj.success and hold is not None and cfg.hold_time > 0:
+        ph2 = simulate(model, traj.x[-1], cfg.hold_time, hold, dt_output=cfg.dt_output)
+        if ph2.success:
+            traj = traj.then(ph2)
+    rec = {"preset": preset, "maneuver": maneuver, "control": control, "index": index, "angle_change_deg": dtheta, "t_f_s": t_f,
+           "weights": {"S_f_diag": np.diag(S_f), "Q_diag": np.diag(Q), "R_diag": np.diag(R), "how": weights_how(index, cfg)},
+           "design": {"method": lq.method, "success": lq.success, "message": lq.message, "solve_time_s": t_design,
+                      "predicted_cost_linear": float(lq.cost(np.zeros(model.nx)))},
+           "trim": trim, "simulation_success": traj.success, "simulation_message": traj.message}
+    if not traj.success:
+        return rec, None, eq, model
+    rec.update(outcome(model, eq, traj, dtheta, t_f, (Q, R, S_f, z_f, z_r)))
+    return rec, traj, eq, model
+
+
+def design(model, eq, z_f, t_f, index, cfg):
+    """The finite-horizon LQ law of Eq. 20 (`index` "terminal") or of a smoothstep tracking index ("tracking")."""
+    lin = linearize(model, eq)
+    Qb, R, S_f = maneuver_weights(model, eq.x, TERMINAL)
+    Q = cfg.running_weight * Qb
+    if index == "terminal":
+        return finite_horizon_lq(lin.A, lin.B, Q, R, S_f=S_f, z_f=z_f, t_f=t_f, grid_step=cfg.grid_step), Q, R, S_f, None
+    # smoothstep reference z_r = z_f (3 tau^2 - 2 tau^3), tracked exactly through its polynomial generator
+    for i in (model.idx_theta(1), model.idx_phi(1)):
+        Q[i, i] += 1.0 / np.radians(cfg.tracking_tolerance_deg) ** 2
+    lq = polynomial_tracking_lq(lin.A, lin.B, Q, R, S_f=S_f, z_f=z_f, t_f=t_f, grid_step=cfg.grid_step,
+                                z_r_coeffs=np.stack([0 * z_f, 0 * z_f, 3 * z_f, -2 * z_f]))
+    return lq, Q, R, S_f, (lambda t: z_f * smoothstep(t / t_f))
+
+
+def smoothstep(tau):
+    """3 tau^2 - 2 tau^3 on [0, 1], 0 before and 1 after."""
+    tau = np.clip(tau, 0.0, 1.0)
+    return tau * tau * (3.0 - 2.0 * tau)
+
+
+def weights_how(index: str, cfg) -> str:
+    running = (f"{cfg.running_weight:g} x Bryson(StateLimits()) on x (Eq. 20)" if index == "terminal"
+               else f"({cfg.running_weight:g} x Bryson(StateLimits()) + 1/({cfg.tracking_tolerance_deg:g} deg)^2 on theta_1, phi_1) "
+                    "on x - z_r, z_r a smoothstep from 0 to z_f")
+    return f"Bryson's rule: R from tether_ocp.weights.DEFAULT_CONTROL_LIMITS; Q = {running}; S_f = Bryson of the terminal tolerances TERMINAL"
+
+
+def hold_about_trim(model, eq, dtheta):
+    """The trim at the target with the controls free (from the initial equilibrium) and, if credible, an LQR about it."""
+    held = {"theta_1": eq.x[model.idx_theta(1)] + np.radians(dtheta), "phi_1": eq.x[model.idx_phi(1)] + np.radians(dtheta)}
+    trim = find_equilibrium(model, held=held, controls="free", x0=eq.x)
+    limit = DEFAULT_CONTROL_LIMITS[model.control]
+    out = model.evaluate_outputs(trim.x, trim.u)
+    credible = bool(trim.success and abs(out["alpha"]) <= np.radians(MAX_TRIM_ANGLE_DEG) and abs(out["beta"]) <= np.radians(MAX_TRIM_ANGLE_DEG))
+    hold = None
+    if credible:
+        lin_t = linearize(model, trim)
+        Qh, Rh = bryson(max_state_vector(model, trim.x, tether_weighted(4.0)), max_control_vector(model))
+        hold = StateFeedback(lqr(lin_t.A, lin_t.B, Qh, Rh).K, trim.x, trim.u)
+    rec = {"success": trim.success, "message": trim.message, "u": dict(zip(model.input_names, trim.u)),
+           "within_default_limits": bool(np.all(np.abs(trim.u) <= limit)), "limits": dict(zip(model.input_names, limit)),
+           "alpha_deg": float(np.degrees(out["alpha"])), "beta_deg": float(np.degrees(out["beta"])),
+           "attitude_change_deg": dict(zip(("Phi", "Theta", "Psi"), np.degrees(trim.x[model.idx_euler] - eq.x[model.idx_euler]))),
+           "credible": credible,
+           "hold": ("LQR about the trim after t_f" if hold is not None else
+                    f"none: no credible trim (needs |alpha|, |beta| <= {MAX_TRIM_ANGLE_DEG:g} deg)")}
+    return rec, hold
+
+
+def outcome(model, eq, traj, dtheta, t_f, index) -> dict:
+    """Miss, peak control and attitude, the index on the nonlinear run, and the forward-then-rearward check."""
+    i_f = int(np.argmin(np.abs(traj.t - t_f)))
+    dx, du = traj.x - eq.x, traj.u_applied - eq.u
+    during = traj.t <= t_f
+    x_rel = traj.outputs["positions"][:, 0, 0] - traj.outputs["positions"][0, 0, 0]
+    i_max = int(np.argmax(x_rel[during]))
+    Q, R, S_f, z_f, z_r = index
+
+    def miss(i):
+        return {"theta_1": float(np.degrees(dx[i, model.idx_theta(1)]) - dtheta), "phi_1": float(np.degrees(dx[i, model.idx_phi(1)]) - dtheta)}
+
+    return {
+        "miss_at_t_f_deg": miss(i_f), "miss_end_of_hold_deg": miss(-1),
+        "peak_control": dict(zip(model.input_names, np.max(np.abs(traj.u_applied[during]), axis=0))),
+        "peak_attitude_deg": dict(zip(("Phi", "Theta", "Psi"), np.degrees(np.max(np.abs(dx[during][:, model.idx_euler]), axis=0)))),
+        "cost_nonlinear": quadratic_index(traj.t[during], dx[during], du[during], Q, R, S_f, z_f, z_r),
+        "forward_then_rearward": {"reproduced": bool(x_rel[during][i_max] > 0 and x_rel[i_f] < 0 and i_max > 0),
+                                  "max_forward_m": float(x_rel[during][i_max]), "at_s": float(traj.t[i_max]),
+                                  "final_x_change_m": float(x_rel[i_f])},
+    }
+
+
+def terminal_vs_tracking(runs: list[dict]) -> list[dict]:
+    """Per preset, maneuver and control: the miss, peak control, cost and peak attitude of the two indices side by side."""
     comparison = []
     for p, mv, c in {(r["preset"], r["maneuver"], r["control"]) for r in runs}:
         pair = {r["index"]: r for r in runs if (r["preset"], r["maneuver"], r["control"]) == (p, mv, c)}
@@ -182,13 +190,11 @@ def run(cfg: Config = Config(), progress: Progress | None = None):
                     ("peak_control", max(r["peak_control"].values())), ("cost", r["cost_nonlinear"]),
                     ("peak_attitude_deg", max(r["peak_attitude_deg"].values())))}})
     comparison.sort(key=lambda d: (d["preset"], d["maneuver"], d["control"]))
-    summary = {"config": asdict(cfg), "maneuvers": {k: {"angle_change_deg": a, "t_f_s": tf} for k, (a, tf) in MANEUVERS.items()},
-               "terminal_tolerances": asdict(TERMINAL), "runs": runs, "terminal_vs_tracking": comparison,
-               "provenance": provenance(started)}
-    return summary, trajs
+    return comparison
 
 
-def table_markdown(s) -> str:
+def tables(summary: Summary) -> dict[str, str]:
+    s = summary.record
     L = ["# Maneuvers: terminal-only index (Eq. 20) vs tracking index", "",
          "Miss = max(|theta_1 miss|, |phi_1 miss|) at t_f on the nonlinear model; peak control in rad (aero) or N / N m (thrust); "
          "cost = the index each law minimizes, evaluated on the nonlinear trajectory.", "",
@@ -205,58 +211,35 @@ def table_markdown(s) -> str:
     L += ["", "The two costs are different indices (the tracking one also weights the distance to the reference along the way), "
           "so compare the misses, peak controls and attitude excursions across columns, and each cost only with its own design's "
           "linear prediction in summary.json.", ""]
-    return "\n".join(L)
+    return {"table.md": "\n".join(L)}
 
 
-def figures(s, trajs, cfg):
-    deg = np.degrees
-    panels_spec = [("theta_1", deg, "theta_1 - theta_e (deg)", "in-plane (cf. Fig. 12)"), ("phi_1", deg, "phi_1 (deg)", "out-of-plane (Fig. 13)"),
-                   ("eps_1", lambda v: v / 1e3, "eps_1 - eps_e (km)", "tether longitudinal (Fig. 14)"),
-                   ("Theta", deg, "Theta - Theta_e (deg)", "pitch (Fig. 15)"), ("Psi", deg, "Psi (deg)", "yaw (Fig. 16)"),
-                   ("Phi", deg, "Phi (deg)", "roll (Fig. 17)")]
+#: The maneuver histories (cf. Figs. 12-17): state, unit conversion, y label, title.
+HISTORIES = (("theta_1", np.degrees, "theta_1 - theta_e (deg)", "in-plane (cf. Fig. 12)"), ("phi_1", np.degrees, "phi_1 (deg)", "out-of-plane (Fig. 13)"),
+             ("eps_1", lambda v: v / 1e3, "eps_1 - eps_e (km)", "tether longitudinal (Fig. 14)"),
+             ("Theta", np.degrees, "Theta - Theta_e (deg)", "pitch (Fig. 15)"), ("Psi", np.degrees, "Psi (deg)", "yaw (Fig. 16)"),
+             ("Phi", np.degrees, "Phi (deg)", "roll (Fig. 17)"))
+CONTROL_NAMES = {"aero": "aerodynamic", "thrust": "reaction"}
+
+
+def figures(summary: Summary):
+    trajs, cfg = summary.data["trajs"], summary.data["config"]
     for mv in cfg.maneuvers:
-        panels = []
-        for state, fn, ylabel, title in panels_spec:
-            curves = []
-            for (p, m_, c, ix), (tr, eq, model) in trajs.items():
-                if m_ == mv and ix == "terminal":
-                    i = model.state_names.index(state)
-                    curves.append(Curve(tr.t, fn(tr.x[:, i] - eq.x[i]), f"{p}, {'aerodynamic' if c == 'aero' else 'reaction'}",
-                                        "-" if c == "aero" else "--"))
-            if curves:
-                panels.append(Panel(curves, ylabel, title))
-        if not panels:
+        terminal = {(p, c): v for (p, m_, c, ix), v in trajs.items() if m_ == mv and ix == "terminal"}
+        if not terminal:
             continue
         a, tf = MANEUVERS[mv]
-        yield f"{mv}.png", time_histories(panels, f"{mv.replace('_', ' ').title()}: +{a:g} deg in-plane and out-of-plane in {tf:g} s "
-                                          f"(terminal LQ, nonlinear model; LQR hold about the trim after t_f)", xlabel="time (s)", ncols=2, width=12)
-        panels = []
-        for (p, m_, c, ix), (tr, eq, model) in trajs.items():
-            if m_ == mv and ix == "terminal":
-                conv = deg if c == "aero" else (lambda v: v)
-                panels.append(Panel([Curve(tr.t, conv(tr.u_applied[:, k]), n) for k, n in enumerate(tr.input_names)],
-                                    "deflection (deg)" if c == "aero" else "thrust (N), torque (N m)", f"{p}: {'aerodynamic' if c == 'aero' else 'reaction'}"))
-        if not panels:
-            continue
-        yield f"{mv}_controls.png", time_histories(panels, f"Control activity during {mv.replace('_', ' ')} (cf. Fig. 18)", xlabel="time (s)",
-                                                   ncols=2, width=12)
+        yield f"{mv}.png", time_histories(history_panels(terminal), f"{mv.replace('_', ' ').title()}: +{a:g} deg in-plane and out-of-plane "
+                                          f"in {tf:g} s (terminal LQ, nonlinear model; LQR hold about the trim after t_f)", xlabel="time (s)", ncols=2, width=12)
+        yield f"{mv}_controls.png", time_histories(control_panels(terminal), f"Control activity during {mv.replace('_', ' ')} (cf. Fig. 18)",
+                                                   xlabel="time (s)", ncols=2, width=12)
     # terminal vs tracking: histories of the last maneuver, first preset, and the summary chart
     mv, p = cfg.maneuvers[-1], cfg.presets[0]
-    panels = []
-    for state in ("theta_1", "phi_1"):
-        curves = []
-        for c in cfg.controls:
-            for ix, style in (("terminal", "-"), ("tracking", "--")):
-                if (p, mv, c, ix) in trajs:
-                    tr, eq, model = trajs[(p, mv, c, ix)]
-                    i = model.state_names.index(state)
-                    curves.append(Curve(tr.t, deg(tr.x[:, i] - eq.x[i]), f"{c}, {ix} index", style))
-        if curves:
-            panels.append(Panel(curves, f"{state} change (deg)", state))
+    panels = index_panels({(c, ix): trajs[(p, mv, c, ix)] for c in cfg.controls for ix in ("terminal", "tracking") if (p, mv, c, ix) in trajs})
     if panels:
         yield "terminal_vs_tracking.png", time_histories(panels, f"Terminal-only (Eq. 20) vs tracking index, {mv.replace('_', ' ')}, {p} preset",
-                                                     xlabel="time (s)", ncols=2, width=12)
-    comp = [c for c in s["terminal_vs_tracking"] if "failed" not in c]
+                                                         xlabel="time (s)", ncols=2, width=12)
+    comp = [c for c in summary["terminal_vs_tracking"] if "failed" not in c]
     if comp:
         cats = [f"{c['preset'][:4]} {c['maneuver'][-1]} {c['control']}" for c in comp]
         yield "terminal_vs_tracking_miss.png", bar_chart(cats, {"terminal (Eq. 20)": [c["terminal_miss_deg"] for c in comp],
@@ -264,11 +247,36 @@ def figures(s, trajs, cfg):
                                                          "miss at t_f (deg)", "Final miss: terminal-only vs tracking index", log=True)
 
 
-def main(cfg: Config = Config()) -> None:
-    prog = Progress(NAME)
-    summary, trajs = run(cfg, prog)
-    write_results(NAME, summary, figures(summary, trajs, cfg), {"table.md": table_markdown(summary)}, prog)
+def deviation(run, state: str) -> np.ndarray:
+    """A state's history minus its initial equilibrium value, for `run` = (trajectory, equilibrium, model)."""
+    tr, eq, model = run
+    i = model.state_names.index(state)
+    return tr.x[:, i] - eq.x[i]
+
+
+def history_panels(terminal: dict) -> list[Panel]:
+    """One panel per state of HISTORIES, one curve per (preset, control) of the terminal law."""
+    return [Panel([Curve(run[0].t, convert(deviation(run, state)), f"{p}, {CONTROL_NAMES[c]}", "-" if c == "aero" else "--")
+                   for (p, c), run in terminal.items()], ylabel, title) for state, convert, ylabel, title in HISTORIES]
+
+
+def control_panels(terminal: dict) -> list[Panel]:
+    """One panel per (preset, control): every applied input (deflections in deg)."""
+    panels = []
+    for (p, c), (tr, _, _) in terminal.items():
+        conv = np.degrees if c == "aero" else (lambda v: v)
+        panels.append(Panel([Curve(tr.t, conv(tr.u_applied[:, k]), n) for k, n in enumerate(tr.input_names)],
+                            "deflection (deg)" if c == "aero" else "thrust (N), torque (N m)", f"{p}: {CONTROL_NAMES[c]}"))
+    return panels
+
+
+def index_panels(runs: dict) -> list[Panel]:
+    """theta_1 and phi_1 under the terminal (solid) and the tracking (dashed) index, per control."""
+    if not runs:
+        return []
+    return [Panel([Curve(run[0].t, np.degrees(deviation(run, state)), f"{c}, {ix} index", "-" if ix == "terminal" else "--")
+                   for (c, ix), run in runs.items()], f"{state} change (deg)", state) for state in ("theta_1", "phi_1")]
 
 
 if __name__ == "__main__":
-    main(QUICK if "--quick" in sys.argv else Config())
+    main(NAME, run, Config(), QUICK, figures=figures, tables=tables)

@@ -4,14 +4,17 @@ Question: how close do Table 1's data, read faithfully, come to the A matrix and
 No & Cochran (1994) printed in Table 2 and to their equilibrium (x = -24.55 km, z = -98.73 km)?
 Which values of the inputs the paper leaves open (the atmosphere near the vehicle) or that
 Table 2 contradicts (the pitch stiffness Cm_alpha) reproduce them, found by a least-squares fit?
+
 Setup: equatorial circular orbit of 6578 km, still air, aerodynamic trim at zero deflection, exact
-CasADi linearization. Writes ``results/paper_table2/``: summary.json, table2.md, eigenvalue map,
-and linear-vs-nonlinear histories of the uncontrolled motion (Figs. 3-5) for both presets.
+CasADi linearization; the faithful Table 1 preset and the calibrated preset.
+
+Reproduces: Table 2 (A entry by entry, eigenvalues mode by mode) and, for both presets, the
+linear-vs-nonlinear uncontrolled motion of Figs. 3-5. Writes ``results/paper_table2/``:
+summary.json, table2.md, eigenvalue map and the uncontrolled histories.
 """
 
 from __future__ import annotations
 
-import sys
 import time
 from dataclasses import dataclass, replace
 
@@ -21,10 +24,11 @@ from tether_ocp import (build_model, controllability, find_equilibrium, lineariz
                         paper_1994_calibrated, simulate, simulate_linear)
 from tether_ocp.calibration import (eigen_report, equilibrium_report, fit_table2, match_modes, paper_equilibrium_altitude,
                                     table2_residuals)
-from tether_ocp.paper_data import PAPER_EQUILIBRIUM_KM, TABLE2_A, TABLE2_EIGENVALUES, TABLE2_TYPOS, paper_perturbed_state
+from tether_ocp.paper_data import (PAPER_EQUILIBRIUM_KM, TABLE2_A, TABLE2_EIGENVALUES, TABLE2_TYPOS, paper_perturbed_state,
+                                   to_paper_units)
 from tether_ocp.params import CALIBRATED_VALUES
 from tether_ocp.plotting import Curve, Panel, eigenvalue_map, time_histories
-from tether_ocp.studies import Progress, provenance, write_results
+from tether_ocp.studies import Progress, Summary, main
 
 NAME = "paper_table2"
 PAPER_NAMES = ("phi", "theta", "eps", "Phi", "Theta", "Psi", "v1", "v2", "v3", "p", "q", "r")
@@ -38,6 +42,60 @@ class Config:
 
 
 QUICK = Config(orbits=0.1, dt_output=10.0, fit=False)
+
+
+def run(cfg: Config = Config()) -> Summary:
+    started = time.perf_counter()
+    prog = Progress(NAME, 4)
+    # --- the faithful preset: equilibrium, exact A and B, modes
+    prog.step("faithful Table 1 preset: equilibrium, exact A and B, modes")
+    faithful = paper_1994()
+    m_f, eq_f, lin_f, modes_f, ctrl_f = analyse(faithful)
+    # --- the calibrated preset (and, in the full run, the fit that made it)
+    prog.step("calibration fit to Table 2" if cfg.fit else "calibrated preset (stored fit)")
+    fit_info = calibration_fit(faithful, cfg.fit)
+    faithful_res = table2_residuals(faithful)[0]
+    m_c, eq_c, lin_c, modes_c, ctrl_c = analyse(paper_1994_calibrated())
+    # --- both against Table 2: entries, equilibrium, eigenvalues
+    A_f, B_f = to_paper_units(lin_f)
+    A_c, _ = to_paper_units(lin_c)
+    rep_f, rep_c = equilibrium_report(m_f, eq_f), equilibrium_report(m_c, eq_c)
+    comp = a_comparison(A_f, A_c, rep_f["dynamic_pressure_Pa"] / 14.8, rep_c["dynamic_pressure_Pa"] / 14.8)
+    modes_cmp_f, extra_f = mode_comparison(modes_f)
+    modes_cmp_c, _ = mode_comparison(modes_c)
+    # --- the readings not chosen, and the linear model against the nonlinear one
+    prog.step("alternative readings of the paper")
+    alts = alternatives(faithful)
+    prog.step(f"linear vs nonlinear uncontrolled runs, {cfg.orbits} orbits, both presets")
+    histories = {"faithful": linear_vs_nonlinear(m_f, eq_f, lin_f, cfg), "calibrated": linear_vs_nonlinear(m_c, eq_c, lin_c, cfg)}
+    atm, h0 = faithful.atmosphere, paper_equilibrium_altitude()
+    record = {
+        "equilibrium": rep_f,
+        "A": A_f,
+        "B_aero": B_f,
+        "state_order": list(m_f.state_names),
+        "units": "A in the paper's units: eps in km, v in km/s, angles rad, rates rad/s, time s",
+        "eigenvalues": eigen_report(modes_f),
+        "eigenvalue_comparison": modes_cmp_f,
+        "eigenvalues_not_printed_in_paper": extra_f,
+        "residuals_vs_paper": faithful_res,
+        "controllability": {k: {"weak_modes": c.weak, "measures": [{"mode": lbl, "re": ev.real, "im": ev.imag, "pbh": mu} for lbl, ev, mu in c.measures]}
+                            for k, c in ctrl_f.items()},
+        "paper": {"A": TABLE2_A, "eigenvalues": [{"re": z.real, "im": z.imag} for z in TABLE2_EIGENVALUES],
+                  "equilibrium": PAPER_EQUILIBRIUM_KM, "typos": {f"{PAPER_NAMES[i]}_dot/{PAPER_NAMES[j]}": {"printed": a, "probable": b}
+                                                             for (i, j), (a, b) in TABLE2_TYPOS.items()}},
+        "calibration": {**fit_info, "preset": "paper_1994_calibrated()", "preset_values": CALIBRATED_VALUES,
+                        "equilibrium": rep_c, "A": A_c, "eigenvalues": eigen_report(modes_c), "eigenvalue_comparison": modes_cmp_c,
+                        "controllability": {k: {"weak_modes": c.weak} for k, c in ctrl_c.items()}},
+        "A_comparison": comp,
+        "alternatives": alts,
+        "linear_vs_nonlinear": {k: {"orbits": cfg.orbits, "max_difference_relative_to_excursion": h["max_rel_diff"]} for k, h in histories.items()},
+        "alternatives_density_ussa": float(atm.density(h0)),
+        "alternatives_scale_height_ussa": float(1e3 / np.log(atm.density(h0 - 500) / atm.density(h0 + 500))),
+        "faithful_rms": rms(faithful_res),
+    }
+    return Summary(NAME, record, histories, started=started)
+
 
 
 def analyse(params):
@@ -78,17 +136,46 @@ def explain_entry(i: int, j: int, qbar_ratio: float) -> str:
     return "UNEXPLAINED"
 
 
-def a_comparison(A_f, A_c):
+def a_comparison(A_f, A_c, qbar_ratio_f: float, qbar_ratio_c: float) -> list[dict]:
+    """Table 2's A entry by entry against the faithful and calibrated A, each difference with its explanation."""
     rows, tol = [], 0.5e-3 + 1e-12
     for i in range(12):
         for j in range(12):
             if TABLE2_A[i, j] == 0 and abs(A_f[i, j]) < 0.5e-3 and abs(A_c[i, j]) < 0.5e-3:
                 continue
             paper = TABLE2_A[i, j]
+            f_differs, c_differs = bool(abs(A_f[i, j] - paper) > tol), bool(abs(A_c[i, j] - paper) > tol)
             rows.append({"row": PAPER_NAMES[i] + "_dot", "col": PAPER_NAMES[j], "i": i, "j": j, "paper": paper,
-                         "faithful": A_f[i, j], "calibrated": A_c[i, j],
-                         "faithful_differs": bool(abs(A_f[i, j] - paper) > tol), "calibrated_differs": bool(abs(A_c[i, j] - paper) > tol)})
+                         "faithful": A_f[i, j], "calibrated": A_c[i, j], "faithful_differs": f_differs, "calibrated_differs": c_differs,
+                         "explanation_faithful": explain_entry(i, j, qbar_ratio_f) if f_differs else "",
+                         "explanation_calibrated": explain_entry(i, j, qbar_ratio_c) if c_differs else ""})
     return rows
+
+
+def calibration_fit(faithful, fit: bool) -> dict:
+    """The least-squares fit to Table 2 (or, with `fit` False, the stored preset values and their residuals)."""
+    if fit:
+        res = fit_table2(faithful)
+        return {"parameters": res.parameters, "residual": res.residual, "residuals": res.residuals, "success": res.success,
+                "message": res.message, "evaluations": res.evaluations}
+    res = table2_residuals(paper_1994_calibrated())[0]
+    return {"parameters": {**CALIBRATED_VALUES, "h0_m": paper_equilibrium_altitude()}, "residual": rms(res),
+            "residuals": res, "success": True, "message": "stored preset values (fit not re-run in this configuration)", "evaluations": 0}
+
+
+def rms(residuals: dict) -> float:
+    return float(np.sqrt(np.mean(np.square(list(residuals.values())))))
+
+
+def linear_vs_nonlinear(m, eq, lin, cfg: Config) -> dict:
+    """The paper's uncontrolled motion on the nonlinear and the linear model, and their largest difference per state."""
+    x0 = paper_perturbed_state(m, eq.x)
+    t = np.arange(0.0, cfg.orbits * m.params.orbit.period + 1e-9, cfg.dt_output)
+    tr = simulate(m, x0, t[-1], t_eval=t)
+    xl = simulate_linear(lin, x0 - eq.x, t).x
+    exc = np.max(np.abs(tr.x - eq.x), axis=0)
+    return dict(t=t, x=tr.x, x_lin=xl, period=m.params.orbit.period, model=m,
+                max_rel_diff={m.state_names[i]: float(np.max(np.abs(xl[:, i] - tr.x[:, i])) / exc[i]) for i in range(m.nx)})
 
 
 def alternatives(base):
@@ -104,7 +191,7 @@ def alternatives(base):
         m = build_model(p, 1, "aero", **kw)
         eq = find_equilibrium(m)
         lin = linearize(m, eq)
-        A, _ = lin.to_paper_units()
+        A, _ = to_paper_units(lin)
         res = {"equilibrium_success": eq.success, "x_km": equilibrium_report(m, eq)["x_km"],
                "q_dot_Theta": A[10, 4], "q_dot_q": A[10, 10]}
         for i, mode in match_modes(modal_analysis(lin)):
@@ -113,77 +200,8 @@ def alternatives(base):
     return out
 
 
-def run(cfg: Config = Config(), progress: Progress | None = None):
-    started = time.perf_counter()
-    prog = progress or Progress(NAME, 4)
-    prog.step("faithful Table 1 preset: equilibrium, exact A and B, modes")
-    faithful = paper_1994()
-    m_f, eq_f, lin_f, modes_f, ctrl_f = analyse(faithful)
-    prog.step("calibration fit to Table 2" if cfg.fit else "calibrated preset (stored fit)")
-    if cfg.fit:
-        fit = fit_table2(faithful)
-        fit_info = {"parameters": fit.parameters, "residual": fit.residual, "residuals": fit.residuals, "success": fit.success,
-                    "message": fit.message, "evaluations": fit.evaluations}
-    else:
-        res = table2_residuals(paper_1994_calibrated())[0]
-        fit_info = {"parameters": {**CALIBRATED_VALUES, "h0_m": paper_equilibrium_altitude()}, "residual": float(np.sqrt(np.mean(np.square(list(res.values()))))),
-                    "residuals": res, "success": True, "message": "stored preset values (fit not re-run in this configuration)", "evaluations": 0}
-    faithful_res = table2_residuals(faithful)[0]
-    m_c, eq_c, lin_c, modes_c, ctrl_c = analyse(paper_1994_calibrated())
-    A_f, B_f = lin_f.to_paper_units()
-    A_c, _ = lin_c.to_paper_units()
-    rep_f, rep_c = equilibrium_report(m_f, eq_f), equilibrium_report(m_c, eq_c)
-    qbar_ratio = rep_f["dynamic_pressure_Pa"] / 14.8
-    comp = a_comparison(A_f, A_c)
-    for row in comp:
-        row["explanation_faithful"] = explain_entry(row["i"], row["j"], qbar_ratio) if row["faithful_differs"] else ""
-        row["explanation_calibrated"] = (explain_entry(row["i"], row["j"], rep_c["dynamic_pressure_Pa"] / 14.8)
-                                         if row["calibrated_differs"] else "")
-    modes_cmp_f, extra_f = mode_comparison(modes_f)
-    modes_cmp_c, extra_c = mode_comparison(modes_c)
-
-    prog.step("alternative readings of the paper")
-    alts = alternatives(faithful)
-
-    prog.step(f"linear vs nonlinear uncontrolled runs, {cfg.orbits} orbits, both presets")
-    histories = {}
-    for key, m, eq, lin in (("faithful", m_f, eq_f, lin_f), ("calibrated", m_c, eq_c, lin_c)):
-        x0 = paper_perturbed_state(m, eq.x)
-        t = np.arange(0.0, cfg.orbits * m.params.orbit.period + 1e-9, cfg.dt_output)
-        tr = simulate(m, x0, t[-1], t_eval=t)
-        xl = simulate_linear(lin, x0 - eq.x, t)
-        exc = np.max(np.abs(tr.x - eq.x), axis=0)
-        histories[key] = dict(t=t, x=tr.x, x_lin=xl, period=m.params.orbit.period, model=m,
-                              max_rel_diff={m.state_names[i]: float(np.max(np.abs(xl[:, i] - tr.x[:, i])) / exc[i]) for i in range(m.nx)})
-
-    summary = {
-        "equilibrium": rep_f,
-        "A": A_f,
-        "B_aero": B_f,
-        "state_order": list(m_f.state_names),
-        "units": "A in the paper's units: eps in km, v in km/s, angles rad, rates rad/s, time s",
-        "eigenvalues": eigen_report(modes_f),
-        "eigenvalue_comparison": modes_cmp_f,
-        "eigenvalues_not_printed_in_paper": extra_f,
-        "residuals_vs_paper": faithful_res,
-        "controllability": {k: {"weak_modes": c.weak, "measures": [{"mode": lbl, "re": ev.real, "im": ev.imag, "pbh": mu} for lbl, ev, mu in c.measures]}
-                            for k, c in ctrl_f.items()},
-        "paper": {"A": TABLE2_A, "eigenvalues": [{"re": z.real, "im": z.imag} for z in TABLE2_EIGENVALUES],
-                  "equilibrium": PAPER_EQUILIBRIUM_KM, "typos": {f"{PAPER_NAMES[i]}_dot/{PAPER_NAMES[j]}": {"printed": a, "probable": b}
-                                                             for (i, j), (a, b) in TABLE2_TYPOS.items()}},
-        "calibration": {**fit_info, "preset": "paper_1994_calibrated()", "preset_values": CALIBRATED_VALUES,
-                        "equilibrium": rep_c, "A": A_c, "eigenvalues": eigen_report(modes_c), "eigenvalue_comparison": modes_cmp_c,
-                        "controllability": {k: {"weak_modes": c.weak} for k, c in ctrl_c.items()}},
-        "A_comparison": comp,
-        "alternatives": alts,
-        "linear_vs_nonlinear": {k: {"orbits": cfg.orbits, "max_difference_relative_to_excursion": h["max_rel_diff"]} for k, h in histories.items()},
-    }
-    atm, h0 = faithful.atmosphere, paper_equilibrium_altitude()
-    summary["alternatives_density_ussa"] = float(atm.density(h0))
-    summary["alternatives_scale_height_ussa"] = float(1e3 / np.log(atm.density(h0 - 500) / atm.density(h0 + 500)))
-    summary["faithful_rms"] = float(np.sqrt(np.mean(np.square(list(faithful_res.values())))))
-    summary["provenance"] = provenance(started)
-    return summary, histories
+def tables(summary: Summary) -> dict[str, str]:
+    return {"table2.md": table_markdown(summary.record)}
 
 
 def table_markdown(s: dict) -> str:
@@ -260,7 +278,8 @@ def table_markdown(s: dict) -> str:
     return "\n".join(L)
 
 
-def figures(s, histories):
+def figures(summary: Summary):
+    s, histories = summary.record, summary.data
     f_ev = [complex(e["re"], e["im"]) for e in s["eigenvalues"]]
     c_ev = [complex(e["re"], e["im"]) for e in s["calibration"]["eigenvalues"]]
     p_ev = list(TABLE2_EIGENVALUES)
@@ -282,11 +301,5 @@ def figures(s, histories):
             f"Uncontrolled motion after the paper's impulses, {key} preset: linear vs nonlinear (cf. Figs. 3-5)", ncols=2, width=12)
 
 
-def main(cfg: Config = Config()) -> None:
-    prog = Progress(NAME, 4)
-    summary, histories = run(cfg, prog)
-    write_results(NAME, summary, figures(summary, histories), {"table2.md": table_markdown(summary)}, prog)
-
-
 if __name__ == "__main__":
-    main(QUICK if "--quick" in sys.argv else Config())
+    main(NAME, run, Config(), QUICK, figures=figures, tables=tables)

@@ -1,17 +1,22 @@
 """Station keeping by LQR, aerodynamic vs reaction control, on the nonlinear model (paper Figs. 6-11).
 
-Question: do infinite-horizon LQR laws (Eqs. 17-19), designed on the linear model of an equatorial
-circular orbit in still air, damp the tether and vehicle motion within two orbits when run on the
-nonlinear model with two perturbations the design never saw (an atmosphere rotating with the Earth
-and a 23.5 deg orbit inclination)? Is aerodynamic control as effective as reaction control, as the
-paper concludes, and at what cost? Both controllers, for the faithful Table 1 preset and the
-calibrated preset, from the paper's initial-rate perturbation; the paper gives no Q and R, so a
-sweep of Bryson limits shows the trade-off instead of one pair. Writes ``results/station_keeping/``.
+Question: do infinite-horizon LQR laws (Eqs. 17-19), designed on the linear model, damp the tether
+and vehicle motion within two orbits when run on a nonlinear model with two perturbations the
+design never saw? Is aerodynamic control as effective as reaction control, as the paper concludes,
+and at what cost?
+
+Setup: n = 1; design on an equatorial circular orbit in still air, truth with an atmosphere
+rotating with the Earth and a 23.5 deg orbit inclination; both controllers, for the faithful
+Table 1 preset and the calibrated preset, from the paper's initial-rate perturbation; one
+aerodynamic run with saturating surfaces. The paper gives no Q and R, so a sweep of Bryson limits
+shows the trade-off instead of one pair.
+
+Reproduces: Figs. 6-11 (tether angles, control activity, pitch, yaw, stretch). Writes
+``results/station_keeping/``.
 """
 
 from __future__ import annotations
 
-import sys
 import time
 from dataclasses import asdict, dataclass, replace
 
@@ -23,8 +28,8 @@ from tether_ocp.metrics import libration_decay, time_constants, trajectory_metri
 from tether_ocp.paper_data import paper_perturbed_state
 from tether_ocp.perturbations import PAPER_STATION_KEEPING
 from tether_ocp.plotting import Axes, Curve, Panel, time_histories, xy_figure
-from tether_ocp.studies import Progress, provenance, write_results
-from tether_ocp.weights import DEFAULT_CONTROL_LIMITS, StateLimits, max_control_vector, max_state_vector
+from tether_ocp.studies import Progress, Summary, main
+from tether_ocp.weights import DEFAULT_CONTROL_LIMITS, StateLimits, max_control_vector, max_state_vector, tether_weighted
 
 NAME = "station_keeping"
 PRESETS = {"faithful": paper_1994, "calibrated": paper_1994_calibrated}
@@ -46,16 +51,47 @@ class Config:
 QUICK = Config(orbits=0.1, dt_output=20.0, presets=("faithful",), sweep_weights=(4.0,))
 
 
-def state_limits(tether_weight: float) -> StateLimits:
-    """Bryson limits with the tether's (angles, their rates, stretch and its rate) divided by `tether_weight`."""
-    d = StateLimits()
-    return replace(d, tether_angle=d.tether_angle / tether_weight, tether_rate=d.tether_rate / tether_weight,
-                   stretch=d.stretch / tether_weight, stretch_rate=d.stretch_rate / tether_weight)
+def run(cfg: Config = Config()) -> Summary:
+    started = time.perf_counter()
+    prog = Progress(NAME, len(cfg.presets) * (3 + 1 + 3 * len(cfg.sweep_weights)))
+    runs, trajs, sweep = [], {}, []
+    sat = ActuatorLimits.symmetric(np.radians([cfg.saturation_deg] * 3))
+    for preset in cfg.presets:
+        # --- the uncontrolled response, then the two LQR laws with ideal actuators
+        prog.step(f"{preset}: uncontrolled, perturbed")
+        rec, tr, eq = uncontrolled(preset, cfg)
+        runs.append(rec)
+        trajs[(preset, "none")] = (tr, eq)
+        for control in ("aero", "thrust"):
+            prog.step(f"{preset}: LQR {control}, ideal actuators")
+            rec, tr, eq, _ = run_case(preset, control, cfg, cfg.tether_weight, with_traj=True)
+            runs.append(rec)
+            trajs[(preset, control)] = (tr, eq)
+        # --- aerodynamic control with real (saturating) actuators
+        prog.step(f"{preset}: LQR aero with +-{cfg.saturation_deg:g} deg saturation")
+        rec = run_case(preset, "aero", cfg, cfg.tether_weight, limits=sat)
+        rec["variant"] = f"saturated at {cfg.saturation_deg:g} deg"
+        runs.append(rec)
+        # --- the weight sweep: speed against effort and attitude
+        for control, lim in (("aero", None), ("aero", sat), ("thrust", None)):
+            for w in cfg.sweep_weights:
+                prog.step(f"{preset}: weight sweep, {control}{' saturated' if lim else ''}, tether weight x{w:g}")
+                rec = run_case(preset, control, replace(cfg, dt_output=max(cfg.dt_output, 10.0)), w, limits=lim)
+                sweep.append(sweep_point(rec, preset, control, cfg.saturation_deg if lim else None, w))
+    record = {"config": asdict(cfg), "design_conditions": "equatorial circular orbit (6578 km), still air, n = 1",
+              "truth_perturbations": PAPER_STATION_KEEPING.as_dict(), "default_control_limits": DEFAULT_CONTROL_LIMITS,
+              "state_limits": asdict(StateLimits()),
+              "weights_choice": ("the paper gives no Q and R: Bryson's rule with the bounds of tether_ocp.weights, tether bounds divided by "
+                                 f"tether_weight = {cfg.tether_weight:g} for the main runs; the sweep varies tether_weight"), "runs": runs, "weight_sweep": sweep,
+              "finding": finding(runs, sweep)}
+    periods = {p: PRESETS[p]().orbit.period for p in cfg.presets}
+    return Summary(NAME, record, dict(trajs=trajs, periods=periods, presets=cfg.presets, saturation_deg=cfg.saturation_deg), started=started)
+
 
 
 def design(model, eq, tether_weight, scale):
     lin = linearize(model, eq)
-    xmax = max_state_vector(model, eq.x, state_limits(tether_weight))
+    xmax = max_state_vector(model, eq.x, tether_weighted(tether_weight))
     umax = max_control_vector(model, scale)
     Q, R = bryson(xmax, umax)
     res = lqr(lin.A, lin.B, Q, R)
@@ -125,59 +161,31 @@ def uncontrolled(preset, cfg):
     return {"preset": preset, "control": "none", "metrics": met, "verdict": verdict(traj, forced, params.orbit.period)}, traj, eq
 
 
-def run(cfg: Config = Config(), progress: Progress | None = None):
-    started = time.perf_counter()
-    n_cases = len(cfg.presets) * (3 + 1 + 3 * len(cfg.sweep_weights))
-    prog = progress or Progress(NAME, n_cases)
-    runs, trajs, sweep = [], {}, []
-    for preset in cfg.presets:
-        prog.step(f"{preset}: uncontrolled, perturbed")
-        rec, tr, eq = uncontrolled(preset, cfg)
-        runs.append(rec)
-        trajs[(preset, "none")] = (tr, eq)
-        for control in ("aero", "thrust"):
-            prog.step(f"{preset}: LQR {control}, ideal actuators")
-            rec, tr, eq, _ = run_case(preset, control, cfg, cfg.tether_weight, with_traj=True)
-            runs.append(rec)
-            trajs[(preset, control)] = (tr, eq)
-        prog.step(f"{preset}: LQR aero with +-{cfg.saturation_deg:g} deg saturation")
-        sat = ActuatorLimits.symmetric(np.radians([cfg.saturation_deg] * 3))
-        rec = run_case(preset, "aero", cfg, cfg.tether_weight, limits=sat)
-        rec["variant"] = f"saturated at {cfg.saturation_deg:g} deg"
-        runs.append(rec)
-        for control, lim in (("aero", None), ("aero", sat), ("thrust", None)):
-            for w in cfg.sweep_weights:
-                prog.step(f"{preset}: weight sweep, {control}{' saturated' if lim else ''}, tether weight x{w:g}")
-                rec = run_case(preset, control, replace(cfg, dt_output=max(cfg.dt_output, 10.0)), w, limits=lim)
-                sweep.append({"preset": preset, "control": control, "saturation_deg": cfg.saturation_deg if lim else None, "tether_weight": w,
-                              "max_control": rec["weights"]["max_control"],
-                              "slowest_time_constant_s": rec["time_constants"]["slowest_s"],
-                              "peak_control": rec.get("metrics", {}).get("peak_control"),
-                              "peak_control_commanded": rec.get("metrics", {}).get("peak_control_commanded"),
-                              "peak_attitude_deg": rec.get("peak_attitude_deg"),
-                              "damped": rec.get("verdict", {}).get("damped_within_two_orbits"),
-                              "worst_ratio": rec.get("verdict", {}).get("worst_ratio_last_quarter_to_first_orbit"),
-                              "control_effort": rec.get("metrics", {}).get("control_effort"),
-                              "simulation_success": rec["simulation_success"], "simulation_message": rec["simulation_message"]})
-    summary = {"config": asdict(cfg), "design_conditions": "equatorial circular orbit (6578 km), still air, n = 1",
-               "truth_perturbations": PAPER_STATION_KEEPING.as_dict(), "default_control_limits": DEFAULT_CONTROL_LIMITS,
-               "state_limits": asdict(StateLimits()),
-               "weights_choice": ("the paper gives no Q and R: Bryson's rule with the bounds of tether_ocp.weights, tether bounds divided by "
-                                  f"tether_weight = {cfg.tether_weight:g} for the main runs; the sweep varies tether_weight"), "runs": runs, "weight_sweep": sweep,
-               "finding": finding(runs, sweep), "provenance": provenance(started)}
-    return summary, trajs
+def sweep_point(rec: dict, preset: str, control: str, saturation_deg: float | None, tether_weight: float) -> dict:
+    """One point of the weight sweep, from its run's record."""
+    met, ver = rec.get("metrics", {}), rec.get("verdict", {})
+    return {"preset": preset, "control": control, "saturation_deg": saturation_deg, "tether_weight": tether_weight,
+            "max_control": rec["weights"]["max_control"],
+            "slowest_time_constant_s": rec["time_constants"]["slowest_s"],
+            "peak_control": met.get("peak_control"),
+            "peak_control_commanded": met.get("peak_control_commanded"),
+            "peak_attitude_deg": rec.get("peak_attitude_deg"),
+            "damped": ver.get("damped_within_two_orbits"),
+            "worst_ratio": ver.get("worst_ratio_last_quarter_to_first_orbit"),
+            "control_effort": met.get("control_effort"),
+            "simulation_success": rec["simulation_success"], "simulation_message": rec["simulation_message"]}
 
 
 def finding(runs, sweep) -> dict:
     """Per preset: the main runs side by side, and the best each control kind achieves in the weight sweep."""
     out = {}
     for preset in sorted({r["preset"] for r in runs}):
-        main = {}
+        main_runs = {}
         for r in runs:
             if r["preset"] != preset or r["control"] == "none" or "verdict" not in r:
                 continue
             key = r["control"] + (" saturated" if r.get("variant") else "")
-            main[key] = {"damped": r["verdict"]["damped_within_two_orbits"], "transient_ratio": r["verdict"]["worst_ratio_last_quarter_to_first_orbit"],
+            main_runs[key] = {"damped": r["verdict"]["damped_within_two_orbits"], "transient_ratio": r["verdict"]["worst_ratio_last_quarter_to_first_orbit"],
                          "slowest_time_constant_s": r["time_constants"]["slowest_s"], "peak_attitude_deg": r["peak_attitude_deg"],
                          "peak_control": r["metrics"]["peak_control"], "control_effort": r["metrics"]["control_effort"]}
         best = {}
@@ -192,67 +200,77 @@ def finding(runs, sweep) -> dict:
                               "peak_control": b["peak_control"],
                               "n_failed_simulations": sum(1 for s in pts if not s["simulation_success"]),
                               "n_attitude_unbounded": sum(1 for s in pts if s["peak_attitude_deg"] is not None and s["peak_attitude_deg"] > MAX_ATTITUDE_DEG)}
-        out[preset] = {"main_runs": main, "best_in_sweep_with_bounded_attitude": best}
+        out[preset] = {"main_runs": main_runs, "best_in_sweep_with_bounded_attitude": best}
     return out
 
 
-def figures(summary, trajs, cfg):
-    presets = [p for p in cfg.presets]
-    deg = np.degrees
+#: The station-keeping histories (cf. Figs. 6, 7, 9, 10, 11): file, state, unit conversion, y label, title.
+HISTORIES = (
+    ("in_plane.png", "theta_1", np.degrees, "theta_1 - theta_e (deg)",
+     "In-plane motion during station keeping (cf. Fig. 6); perturbed truth model (rotating atmosphere, i = 23.5 deg), "
+     "design on still air / equatorial"),
+    ("out_of_plane.png", "phi_1", np.degrees, "phi_1 - phi_e (deg)", "Out-of-plane motion during station keeping (cf. Fig. 7)"),
+    ("pitch.png", "Theta", np.degrees, "Theta - Theta_e (deg)", "Pitch during station keeping (cf. Fig. 9)"),
+    ("yaw.png", "Psi", np.degrees, "Psi - Psi_e (deg)", "Yaw during station keeping (cf. Fig. 10)"),
+    ("tether_longitudinal.png", "eps_1", lambda v: v / 1e3, "eps_1 - eps_e (km)", "Tether longitudinal motion during station keeping (cf. Fig. 11)"),
+)
+LAW_NAMES = {"none": "uncontrolled", "aero": "LQR, aerodynamic", "thrust": "LQR, reaction"}
 
-    def hist(state, fn, ylabel):
-        panels = []
-        for p in presets:
-            curves = []
-            for ctrl, style in (("none", ":"), ("aero", "-"), ("thrust", "--")):
-                if (p, ctrl) in trajs:
-                    tr, eq = trajs[(p, ctrl)]
-                    period = PRESETS[p]().orbit.period
-                    curves.append(Curve(tr.t / period, fn(tr.state(state) - eq.x[tr.state_names.index(state)]),
-                                        {"none": "uncontrolled", "aero": "LQR, aerodynamic", "thrust": "LQR, reaction"}[ctrl], style))
-            panels.append(Panel(curves, ylabel, f"{p} preset"))
-        return panels
 
-    per = "perturbed truth model (rotating atmosphere, i = 23.5 deg), design on still air / equatorial"
-    yield "in_plane.png", time_histories(hist("theta_1", deg, "theta_1 - theta_e (deg)"), f"In-plane motion during station keeping (cf. Fig. 6); {per}", ncols=len(presets), width=6 * len(presets))
-    yield "out_of_plane.png", time_histories(hist("phi_1", deg, "phi_1 - phi_e (deg)"), f"Out-of-plane motion during station keeping (cf. Fig. 7)", ncols=len(presets), width=6 * len(presets))
-    yield "pitch.png", time_histories(hist("Theta", deg, "Theta - Theta_e (deg)"), "Pitch during station keeping (cf. Fig. 9)", ncols=len(presets), width=6 * len(presets))
-    yield "yaw.png", time_histories(hist("Psi", deg, "Psi - Psi_e (deg)"), "Yaw during station keeping (cf. Fig. 10)", ncols=len(presets), width=6 * len(presets))
-    yield "tether_longitudinal.png", time_histories(hist("eps_1", lambda v: v / 1e3, "eps_1 - eps_e (km)"), "Tether longitudinal motion during station keeping (cf. Fig. 11)", ncols=len(presets), width=6 * len(presets))
+def figures(summary: Summary):
+    d = summary.data
+    for fname, state, convert, ylabel, title in HISTORIES:
+        yield fname, time_histories(history_panels(d, state, convert, ylabel), title, ncols=len(d["presets"]), width=6 * len(d["presets"]))
+    yield "control_activity.png", control_activity(d)
+    yield "weight_tradeoff.png", weight_tradeoff(summary["weight_sweep"], d)
+
+
+def history_panels(d: dict, state: str, convert, ylabel: str) -> list[Panel]:
+    """One panel per preset: the deviation of `state` from the equilibrium, uncontrolled and under both laws."""
     panels = []
-    for p in presets:
-        for ctrl, unit, conv in (("aero", "deg", deg), ("thrust", "N, N m", lambda v: v)):
-            if (p, ctrl) not in trajs:
+    for p in d["presets"]:
+        curves = []
+        for ctrl, style in (("none", ":"), ("aero", "-"), ("thrust", "--")):
+            if (p, ctrl) in d["trajs"]:
+                tr, eq = d["trajs"][(p, ctrl)]
+                curves.append(Curve(tr.t / d["periods"][p], convert(tr.state(state) - eq.x[tr.state_names.index(state)]), LAW_NAMES[ctrl], style))
+        panels.append(Panel(curves, ylabel, f"{p} preset"))
+    return panels
+
+
+def control_activity(d: dict):
+    """The applied controls of both laws, per preset (cf. Fig. 8)."""
+    panels = []
+    for p in d["presets"]:
+        for ctrl, unit, conv in (("aero", "deg", np.degrees), ("thrust", "N, N m", lambda v: v)):
+            if (p, ctrl) not in d["trajs"]:
                 continue
-            tr, _ = trajs[(p, ctrl)]
-            period = PRESETS[p]().orbit.period
-            curves = [Curve(tr.t / period, conv(tr.u_applied[:, k]), name) for k, name in enumerate(tr.input_names)]
+            tr, _ = d["trajs"][(p, ctrl)]
+            curves = [Curve(tr.t / d["periods"][p], conv(tr.u_applied[:, k]), name) for k, name in enumerate(tr.input_names)]
             panels.append(Panel(curves, f"control ({unit})", f"{p}: {'aerodynamic' if ctrl == 'aero' else 'reaction'} control"))
-    yield "control_activity.png", time_histories(panels, "Control activity during station keeping (cf. Fig. 8)", ncols=2, width=12)
-    sw = summary["weight_sweep"]
+    return time_histories(panels, "Control activity during station keeping (cf. Fig. 8)", ncols=2, width=12)
+
+
+def weight_tradeoff(sw: list[dict], d: dict):
+    """Slowest time constant and peak attitude against peak control over the weight sweep."""
     axes = []
     for ctrl, label, conv in (("aero", "peak commanded deflection (deg)", np.degrees), ("thrust", "peak thrust force (N)", lambda v: v)):
         curves_tau, curves_att = [], []
-        for p, sat in [(p, sat) for p in presets for sat in ((None, cfg.saturation_deg) if ctrl == "aero" else (None,))]:
+        for p, sat in [(p, sat) for p in d["presets"] for sat in ((None, d["saturation_deg"]) if ctrl == "aero" else (None,))]:
             pts = [s for s in sw if s["preset"] == p and s["control"] == ctrl and s["peak_control"] and s["saturation_deg"] == sat]
             if not pts:
                 continue
             tag = f"{p}, saturated at {sat:g} deg" if sat else (f"{p}, ideal actuators" if ctrl == "aero" else p)
             keys = ("delta_e", "delta_r", "delta_a") if ctrl == "aero" else ("Tx", "Ty", "Tz")
             x = np.array([conv(max(s["peak_control_commanded"][k] for k in keys)) for s in pts])
-            curves_tau.append(Curve(x, np.array([s["slowest_time_constant_s"] / PRESETS[p]().orbit.period for s in pts]), tag, "o-"))
+            curves_tau.append(Curve(x, np.array([s["slowest_time_constant_s"] / d["periods"][p] for s in pts]), tag, "o-"))
             curves_att.append(Curve(x, np.array([s["peak_attitude_deg"] for s in pts]), tag, "s--"))
         name = "aerodynamic" if ctrl == "aero" else "reaction"
         axes.append(Axes(curves_tau, label, "slowest closed-loop time constant (orbits)", f"{name}: speed vs effort", logx=True, logy=True))
         axes.append(Axes(curves_att, label, "peak attitude excursion (deg)", f"{name}: attitude cost", logx=True, logy=True))
-    yield "weight_tradeoff.png", xy_figure(axes, "LQR weight trade-off: Bryson tether bounds divided by 0.25 ... 64 (points), nonlinear perturbed two-orbit runs", width=18, height=4.6)
-
-
-def main(cfg: Config = Config()) -> None:
-    prog = Progress(NAME)
-    summary, trajs = run(cfg, prog)
-    write_results(NAME, summary, figures(summary, trajs, cfg), progress=prog)
+    return xy_figure(axes, "LQR weight trade-off: Bryson tether bounds divided by 0.25 ... 64 (points), nonlinear perturbed two-orbit runs",
+                     width=18, height=4.6)
 
 
 if __name__ == "__main__":
-    main(QUICK if "--quick" in sys.argv else Config())
+    main(NAME, run, Config(), QUICK, figures=figures)

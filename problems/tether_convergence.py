@@ -1,15 +1,18 @@
 """Beyond the paper: convergence of the equilibrium and the low spectrum with tether discretization.
 
-Question: with a massive, drag-carrying tether (Table 1's vehicle, EA = 1e4 N, 100 km, 1 kg/km,
-1 mm diameter, cross-flow C_D = 2.2; US Standard Atmosphere 1976), how many lumped masses does the
-tether need before the equilibrium shape and the lowest modes stop changing? n = 1, 2, 5, 10, 20,
-50 segments, every one with the tether mass lumped (for n = 1 half of it on the vehicle).
-Writes ``results/tether_convergence/`` (summary.json, table.md, shape and spectrum figures).
+Question: with a massive, drag-carrying tether, how many lumped masses does the tether need before
+the equilibrium shape and the lowest modes stop changing?
+
+Setup: Table 1's vehicle, tether EA = 1e4 N, 100 km, 1 kg/km, 1 mm diameter, cross-flow
+C_D = 2.2; US Standard Atmosphere 1976; n = 1, 2, 5, 10, 20, 50 segments, every one with the
+tether mass lumped (for n = 1 half of it on the vehicle).
+
+Reproduces: no figure of the paper; it checks the paper's single-segment tether (n = 1).
+Writes ``results/tether_convergence/`` (summary.json, table.md, shape and spectrum figure).
 """
 
 from __future__ import annotations
 
-import sys
 import time
 from dataclasses import dataclass
 
@@ -18,7 +21,7 @@ import numpy as np
 from tether_ocp import build_model, find_equilibrium, linearize, modal_analysis, paper_1994
 from tether_ocp.calibration import equilibrium_report
 from tether_ocp.plotting import Axes, Curve, xy_figure
-from tether_ocp.studies import Progress, provenance, write_results
+from tether_ocp.studies import Progress, Summary, main
 
 NAME = "tether_convergence"
 TRACKED = ("in-plane libration", "out-of-plane libration", "in-plane transverse 1", "out-of-plane transverse 1",
@@ -33,36 +36,55 @@ class Config:
 QUICK = Config(n_values=(1, 2, 5))
 
 
-def run(cfg: Config = Config(), progress: Progress | None = None):
+def run(cfg: Config = Config()) -> Summary:
     started = time.perf_counter()
-    prog = progress or Progress(NAME, len(cfg.n_values))
+    prog = Progress(NAME, len(cfg.n_values))
     params = paper_1994()
+    # --- every discretization: equilibrium, shape, lowest modes
     cases, shapes = [], {}
     for n in cfg.n_values:
         prog.step(f"n = {n}: build, equilibrium, linearization, modes")
-        model = build_model(params, n, "aero", tether_mass="lumped")
-        eq = find_equilibrium(model)
-        rec = {"n_segments": n, "equilibrium_success": eq.success, "equilibrium_message": eq.message}
-        if not eq.success:
-            cases.append(rec)
-            continue
-        rep = equilibrium_report(model, eq)
-        out = model.evaluate_outputs(eq.x)
-        modes = modal_analysis(linearize(model, eq))
-        first = {}
-        for md in modes:
-            first.setdefault(md.label, md)
-        rec.update({
-            "vehicle_x_km": rep["x_km"], "vehicle_z_km": rep["z_km"], "vehicle_altitude_km": rep["altitude_km"],
-            "theta_1_deg": rep["theta1_deg"], "total_stretch_km": rep["stretch_km"],
-            "tension_at_vehicle_N": float(out["tensions"][0]), "tension_at_main_satellite_N": float(out["tensions"][-1]),
-            "tether_mass_kg": float(np.sum(model.masses) - params.vehicle.mass),
-            "modes": {lbl: ({"re": first[lbl].eigenvalue.real, "im": first[lbl].eigenvalue.imag} if lbl in first else None) for lbl in TRACKED},
-            "n_unstable_modes": int(sum(1 for md in modes if md.eigenvalue.real > 0)),
-        })
+        rec, shape = converge_case(params, n)
         cases.append(rec)
-        pos = out["positions"]
-        shapes[n] = np.hstack([pos, np.zeros((3, 1))]) / 1e3  # nodes m_1..m_n and P, km
+        if shape is not None:
+            shapes[n] = shape
+    # --- each against the finest
+    difference_to_finest(cases)
+    tether = params.tether
+    record = {"config": {"n_values": list(cfg.n_values)},
+              "tether": {"linear_density_kg_m": tether.linear_density, "diameter_m": tether.diameter,
+                         "drag_coefficient": tether.drag_coefficient, "EA_N": tether.EA, "length_m": tether.length},
+              "cases": cases}
+    return Summary(NAME, record, shapes, started=started)
+
+
+
+def converge_case(params, n: int) -> tuple[dict, np.ndarray | None]:
+    """One discretization: equilibrium, shape (km, nodes m_1..m_n and P) and the first mode of each tracked kind."""
+    model = build_model(params, n, "aero", tether_mass="lumped")
+    eq = find_equilibrium(model)
+    rec = {"n_segments": n, "equilibrium_success": eq.success, "equilibrium_message": eq.message}
+    if not eq.success:
+        return rec, None
+    rep = equilibrium_report(model, eq)
+    out = model.evaluate_outputs(eq.x)
+    modes = modal_analysis(linearize(model, eq))
+    first = {}
+    for md in modes:
+        first.setdefault(md.label, md)
+    rec.update({
+        "vehicle_x_km": rep["x_km"], "vehicle_z_km": rep["z_km"], "vehicle_altitude_km": rep["altitude_km"],
+        "theta_1_deg": rep["theta1_deg"], "total_stretch_km": rep["stretch_km"],
+        "tension_at_vehicle_N": float(out["tensions"][0]), "tension_at_main_satellite_N": float(out["tensions"][-1]),
+        "tether_mass_kg": float(np.sum(model.masses) - params.vehicle.mass),
+        "modes": {lbl: ({"re": first[lbl].eigenvalue.real, "im": first[lbl].eigenvalue.imag} if lbl in first else None) for lbl in TRACKED},
+        "n_unstable_modes": int(sum(1 for md in modes if md.eigenvalue.real > 0)),
+    })
+    return rec, np.hstack([out["positions"], np.zeros((3, 1))]) / 1e3
+
+
+def difference_to_finest(cases: list[dict]) -> None:
+    """Add to each converged case its relative difference to the finest converged one (vehicle x, mode frequencies)."""
     finest = [c for c in cases if "modes" in c][-1]
     for c in cases:
         if "modes" not in c:
@@ -72,14 +94,10 @@ def run(cfg: Config = Config(), progress: Progress | None = None):
             **{lbl: (c["modes"][lbl]["im"] - finest["modes"][lbl]["im"]) / finest["modes"][lbl]["im"]
                for lbl in TRACKED if c["modes"].get(lbl) and finest["modes"].get(lbl) and finest["modes"][lbl]["im"]},
         }
-    summary = {"config": {"n_values": list(cfg.n_values)},
-               "tether": {"linear_density_kg_m": params.tether.linear_density, "diameter_m": params.tether.diameter,
-                          "drag_coefficient": params.tether.drag_coefficient, "EA_N": params.tether.EA, "length_m": params.tether.length},
-               "cases": cases, "provenance": provenance(started)}
-    return summary, shapes
 
 
-def table_markdown(s: dict) -> str:
+def tables(summary: Summary) -> dict[str, str]:
+    s = summary.record
     L = ["# Tether discretization convergence (massive, drag-carrying tether)", "",
          f"Tether: {s['tether']['length_m'] / 1e3:.0f} km, EA = {s['tether']['EA_N']:.0f} N, {s['tether']['linear_density_kg_m'] * 1e3:.2f} kg/km, "
          f"d = {s['tether']['diameter_m'] * 1e3:.1f} mm, cross-flow C_D = {s['tether']['drag_coefficient']}. Frequencies in rad/s; "
@@ -99,10 +117,11 @@ def table_markdown(s: dict) -> str:
                  + " | ".join(cells) + f" | {c['n_unstable_modes']} |")
     L += ["", "theta_1 is the angle of the lowest segment: with drag on the tether the tether bows, so theta_1 at the "
           "vehicle is smaller than the chord angle and converges more slowly than the vehicle's position.", ""]
-    return "\n".join(L)
+    return {"table.md": "\n".join(L)}
 
 
-def figures(s, shapes):
+def figures(summary: Summary):
+    s, shapes = summary.record, summary.data
     ok = [c for c in s["cases"] if "modes" in c]
     ns = np.array([c["n_segments"] for c in ok], dtype=float)
     shape_curves = [Curve(pts[0], pts[2], f"n = {n}", "o-" if n <= 10 else "-") for n, pts in shapes.items()]
@@ -114,11 +133,5 @@ def figures(s, shapes):
         "Massive, drag-carrying tether: convergence with the number of lumped masses")
 
 
-def main(cfg: Config = Config()) -> None:
-    prog = Progress(NAME, len(cfg.n_values))
-    summary, shapes = run(cfg, prog)
-    write_results(NAME, summary, figures(summary, shapes), {"table.md": table_markdown(summary)}, prog)
-
-
 if __name__ == "__main__":
-    main(QUICK if "--quick" in sys.argv else Config())
+    main(NAME, run, Config(), QUICK, figures=figures, tables=tables)

@@ -21,9 +21,10 @@ def test_small_maneuver_nonlinear_follows_the_linear_optimum(control):
                            stretch_rate=1e-4, body_rate=1e-5)  # the maneuver study's TERMINAL, scaled to a 100x smaller move
     S_f = np.diag(1.0 / max_state_vector(m, eq.x, terminal) ** 2)
     lq = finite_horizon_lq(lin.A, lin.B, 1e-3 * Q, R, S_f=S_f, z_f=z_f, t_f=2000.0, grid_step=5.0)
-    tr = simulate(m, eq.x, 2000.0, TimeVaryingFeedback(lq.t, lq.K_grid, lq.k_grid, eq.x, eq.u), t_eval=lq.t)
+    tr = simulate(m, eq.x, 2000.0, TimeVaryingFeedback.from_lq(lq, eq), t_eval=lq.t)
     assert tr.success
-    x_lin, u_lin = lq.simulate_linear(np.zeros(m.nx), lq.t)
+    lin_traj = lq.simulate_linear(np.zeros(m.nx), lq.t)
+    x_lin, u_lin = lin_traj.x, lin_traj.u
     for i in (m.idx_theta(1), m.idx_phi(1)):
         err = np.max(np.abs((tr.x[:, i] - eq.x[i]) - x_lin[:, i]))
         assert err <= 2e-2 * np.radians(0.01), (m.state_names[i], err)

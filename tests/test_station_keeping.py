@@ -5,21 +5,18 @@ import math
 import numpy as np
 import pytest
 
-from tether_ocp import ParameterError, StateFeedback, build_model, find_equilibrium, linearize, paper_1994, simulate
+from tether_ocp import ParameterError, StateFeedback, build_model, linearize, paper_1994, simulate
 from tether_ocp.lqr import bryson, lqr
 from tether_ocp.metrics import control_effort, libration_decay, settling_time, time_constants
 from tether_ocp.perturbations import PAPER_STATION_KEEPING, Perturbations
 from tether_ocp.simulation import Trajectory
-from tether_ocp.weights import StateLimits, max_control_vector, max_state_vector
+from tether_ocp.weights import max_control_vector, max_state_vector, tether_weighted
 
 from conftest import model_and_equilibrium, paper_perturbation
 
 
 def _design(m, eq, tether_weight=4.0):
-    d = StateLimits()
-    lim = StateLimits(tether_angle=d.tether_angle / tether_weight, stretch=d.stretch / tether_weight,
-                      tether_rate=d.tether_rate / tether_weight, stretch_rate=d.stretch_rate / tether_weight)
-    Q, R = bryson(max_state_vector(m, eq.x, lim), max_control_vector(m))
+    Q, R = bryson(max_state_vector(m, eq.x, tether_weighted(tether_weight)), max_control_vector(m))
     lin = linearize(m, eq)
     return lin, lqr(lin.A, lin.B, Q, R)
 
@@ -75,7 +72,7 @@ def test_perturbed_truth_model_differs_from_design():
 
 
 def _traj(t, x, u, names=("theta_1", "phi_1"), inputs=("u",)):
-    return Trajectory(t=t, x=x, u_applied=u, u_commanded=u, outputs={}, state_names=names, input_names=inputs)
+    return Trajectory(t=t, x=x, u=u, state_names=names, input_names=inputs)
 
 
 def test_metrics_closed_forms():

@@ -1,4 +1,5 @@
-"""A quick end-to-end run of every study in problems/, writing into a temporary results folder."""
+"""A quick run of every study in problems/: ``run(QUICK)`` returns a Summary; its figures and tables are written
+into a temporary results folder."""
 
 import importlib.util
 import json
@@ -7,6 +8,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
+from tether_ocp.studies import Summary, to_jsonable, write_results
 
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
 
@@ -25,26 +28,33 @@ def results(tmp_path, monkeypatch):
     return tmp_path
 
 
+def run_quick(name):
+    """The study's quick run, its figures and tables written as its ``__main__`` does: (module, record, folder)."""
+    mod = load(name)
+    summary = mod.run(mod.QUICK)
+    assert isinstance(summary, Summary) and summary.study == name
+    tables = mod.tables(summary) if hasattr(mod, "tables") else None
+    out = write_results(name, summary.with_provenance(), mod.figures(summary), tables)
+    s = to_jsonable(summary.record)
+    written = json.loads((out / "summary.json").read_text())
+    assert list(written)[-1] == "provenance" and {k: v for k, v in written.items() if k != "provenance"} == s
+    return mod, s, out
+
+
 def test_every_problem_has_a_quick_test():
     tested = {n.removeprefix("test_study_") for n in globals() if n.startswith("test_study_")}
     assert {p.stem for p in PROBLEMS.glob("*.py")} <= tested
 
 
 def test_study_paper_uncontrolled(results):
-    mod = load("paper_uncontrolled")
-    mod.main(mod.QUICK)
-    out = results / "paper_uncontrolled"
-    s = json.loads((out / "summary.json").read_text())
+    mod, s, out = run_quick("paper_uncontrolled")
     assert s["simulation"]["success"] and s["equilibrium_success"]
     for f in ("in_plane.png", "out_of_plane.png", "pitch.png"):
         assert (out / f).stat().st_size > 10_000
 
 
 def test_study_paper_table2(results):
-    mod = load("paper_table2")
-    mod.main(mod.QUICK)
-    out = results / "paper_table2"
-    s = json.loads((out / "summary.json").read_text())
+    mod, s, out = run_quick("paper_table2")
     for key in ("x_km", "y_km", "z_km", "theta1_deg", "stretch_km", "tension_N", "altitude_km", "density_kg_m3",
                 "dynamic_pressure_Pa", "pitch_rad"):
         assert key in s["equilibrium"] and key in s["calibration"]["equilibrium"]
@@ -65,19 +75,14 @@ def test_study_paper_table2(results):
 
 
 def test_study_tether_convergence(results):
-    mod = load("tether_convergence")
-    mod.main(mod.QUICK)
-    out = results / "tether_convergence"
-    s = json.loads((out / "summary.json").read_text())
+    mod, s, out = run_quick("tether_convergence")
     assert [c["n_segments"] for c in s["cases"]] == list(mod.QUICK.n_values)
     assert all(c["equilibrium_success"] for c in s["cases"])
     assert (out / "table.md").exists() and (out / "convergence.png").stat().st_size > 10_000
 
 
 def test_study_station_keeping(results):
-    mod = load("station_keeping")
-    mod.main(mod.QUICK)
-    s = json.loads((results / "station_keeping" / "summary.json").read_text())
+    mod, s, out = run_quick("station_keeping")
     runs = s["runs"]
     assert {(r["preset"], r["control"]) for r in runs} >= {("faithful", "aero"), ("faithful", "thrust"), ("faithful", "none")}
     for r in runs:
@@ -90,14 +95,11 @@ def test_study_station_keeping(results):
     assert sat and all(abs(v) <= np.radians(20.0) + 1e-9 for v in sat[0]["metrics"]["peak_control"].values())  # JSON keeps 10 digits
     assert s["weight_sweep"] and s["finding"]
     for f in ("in_plane.png", "out_of_plane.png", "pitch.png", "yaw.png", "tether_longitudinal.png", "control_activity.png", "weight_tradeoff.png"):
-        assert (results / "station_keeping" / f).stat().st_size > 10_000
+        assert (out / f).stat().st_size > 10_000
 
 
 def test_study_maneuvers(results):
-    mod = load("maneuvers")
-    mod.main(mod.QUICK)
-    out = results / "maneuvers"
-    s = json.loads((out / "summary.json").read_text())
+    mod, s, out = run_quick("maneuvers")
     assert s["runs"] and s["terminal_vs_tracking"]
     for r in s["runs"]:
         assert {"S_f_diag", "Q_diag", "R_diag", "how"} <= set(r["weights"])
@@ -111,10 +113,7 @@ def test_study_maneuvers(results):
 def test_study_constraint_ablation(results):
     # the quick configuration: the radial reel-in by thrust (the slack case), the unconstrained law against the
     # OCP and the MPC with both constraints
-    mod = load("constraint_ablation")
-    mod.main(mod.QUICK)
-    out = results / "constraint_ablation"
-    s = json.loads((out / "summary.json").read_text())
+    mod, s, out = run_quick("constraint_ablation")
     cases = {c["controller"]: c for c in s["cases"]}
     assert set(cases) == set(mod.QUICK.controllers)
     for c in s["cases"]:

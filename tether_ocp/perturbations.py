@@ -47,7 +47,17 @@ class Perturbations:
             raise ParameterError(f"`density_scale` must be positive; got {self.density_scale!r}.")
 
     def apply(self, params: SystemParams) -> SystemParams:
-        """The perturbed ("truth") parameter set."""
+        """The perturbed ("truth") parameter set.
+
+        Parameters
+        ----------
+        params : SystemParams
+            The design parameters.
+
+        Returns
+        -------
+        SystemParams
+        """
         out = replace(params, rotating_atmosphere=params.rotating_atmosphere or self.rotating_atmosphere,
                       orbit=replace(params.orbit, inclination=self.inclination if self.inclination else params.orbit.inclination))
         if self.density_scale != 1.0:
@@ -60,6 +70,7 @@ class Perturbations:
         return replace(out, name=f"{params.name} + {self.describe()}")
 
     def describe(self) -> str:
+        """A short description ("rotating atmosphere, inclination 23.5 deg", or "no perturbation")."""
         parts = []
         if self.rotating_atmosphere:
             parts.append("rotating atmosphere")
@@ -70,6 +81,7 @@ class Perturbations:
         return ", ".join(parts) or "no perturbation"
 
     def as_dict(self) -> dict:
+        """The switches as a JSON-able dict, the inclination in degrees (``inclination_deg``)."""
         d = asdict(self)
         d["inclination_deg"] = math.degrees(d.pop("inclination"))
         return d

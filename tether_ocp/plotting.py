@@ -24,7 +24,19 @@ COLORS = ("C0", "C3", "C2", "C1", "C4", "C5", "C6", "C7")
 
 @dataclass(frozen=True)
 class Curve:
-    """One line: x values, y values, legend label, and a matplotlib line style."""
+    """One line of a plot.
+
+    Attributes
+    ----------
+    x, y : ndarray
+        The values, in the units the axis labels state.
+    label : str
+        Legend entry.
+    style : str
+        matplotlib line style (e.g. "-", "--", "o-").
+    color : str or None
+        matplotlib color; by position in the panel if None.
+    """
 
     x: np.ndarray
     y: np.ndarray
@@ -35,7 +47,16 @@ class Curve:
 
 @dataclass(frozen=True)
 class Panel:
-    """One axes of a figure: its curves, y label (with units) and an optional title."""
+    """One axes of a time-history figure.
+
+    Attributes
+    ----------
+    curves : sequence of Curve
+    ylabel : str
+        y label with its unit.
+    title : str
+        Optional panel title.
+    """
 
     curves: Sequence[Curve]
     ylabel: str
@@ -43,7 +64,24 @@ class Panel:
 
 
 def time_histories(panels: Sequence[Panel], title: str, xlabel: str = "time (orbits)", ncols: int = 1, width: float = 8.0) -> plt.Figure:
-    """A column (or grid) of time-history panels sharing the x axis."""
+    """A column (or grid) of time-history panels sharing the x axis.
+
+    Parameters
+    ----------
+    panels : sequence of Panel
+    title : str
+        Figure title.
+    xlabel : str
+        x label with its unit.
+    ncols : int
+        Number of columns of panels.
+    width : float
+        Figure width (inches).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     nrows = int(np.ceil(len(panels) / ncols))
     fig, axes = plt.subplots(nrows, ncols, figsize=(width, 2.3 * nrows + 0.8), sharex=True, squeeze=False)
     for ax, panel in zip(axes.flat, panels):
@@ -67,7 +105,18 @@ def time_histories(panels: Sequence[Panel], title: str, xlabel: str = "time (orb
 def eigenvalue_map(sets: Sequence[tuple[str, np.ndarray, str]], title: str, labels: dict | None = None) -> plt.Figure:
     """Eigenvalues in the complex plane, two panels: all (symlog real axis) and the slow tether modes.
 
-    `sets` is a list of (legend label, eigenvalues, marker).
+    Parameters
+    ----------
+    sets : sequence of (str, ndarray, str)
+        (legend label, eigenvalues (1/s), marker) per set.
+    title : str
+        Figure title.
+    labels : dict of (re, im) -> str, optional
+        Annotations at points of the tether-mode panel (1/s).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
     """
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.6))
     for k, (name, ev, marker) in enumerate(sets):
@@ -99,7 +148,24 @@ def eigenvalue_map(sets: Sequence[tuple[str, np.ndarray, str]], title: str, labe
 
 
 def bar_chart(categories: Sequence[str], series: dict[str, Sequence[float]], ylabel: str, title: str, log: bool = False) -> plt.Figure:
-    """Grouped bars: one group per category, one bar per series."""
+    """Grouped bars: one group per category, one bar per series.
+
+    Parameters
+    ----------
+    categories : sequence of str
+    series : dict of str -> sequence of float
+        Values per series (in the unit of `ylabel`).
+    ylabel : str
+        y label with its unit.
+    title : str
+        Figure title.
+    log : bool
+        Logarithmic y axis.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     fig, ax = plt.subplots(figsize=(max(6.0, 0.6 * len(categories) * max(1, len(series))), 4.2))
     x = np.arange(len(categories))
     w = 0.8 / max(1, len(series))
@@ -119,7 +185,21 @@ def bar_chart(categories: Sequence[str], series: dict[str, Sequence[float]], yla
 
 @dataclass(frozen=True)
 class BarPanel:
-    """One axes of bars: a value per category (NaN = no value; `missing` is written in its place)."""
+    """One axes of bars: a value per category.
+
+    Attributes
+    ----------
+    categories : sequence of str
+    values : sequence of float
+        One per category, in the unit of `ylabel` (NaN = no value; `missing` is written in its place).
+    ylabel : str
+        y label with its unit.
+    title : str
+    log : bool
+        Logarithmic y axis.
+    missing : str
+        Text shown where a value is missing.
+    """
 
     categories: Sequence[str]
     values: Sequence[float]
@@ -130,7 +210,22 @@ class BarPanel:
 
 
 def bar_grid(panels: Sequence[BarPanel], title: str, ncols: int = 4, panel_size: tuple[float, float] = (4.2, 3.2)) -> plt.Figure:
-    """Small multiples of bar charts (one panel per case group), for many cases that one axis cannot hold."""
+    """Small multiples of bar charts (one panel per case group), for many cases that one axis cannot hold.
+
+    Parameters
+    ----------
+    panels : sequence of BarPanel
+    title : str
+        Figure title.
+    ncols : int
+        Panels per row.
+    panel_size : (float, float)
+        Width and height of one panel (inches).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     nrows = -(-len(panels) // ncols)
     fig, axes = plt.subplots(nrows, ncols, figsize=(panel_size[0] * ncols, panel_size[1] * nrows + 0.6), squeeze=False)
     for ax, p in zip(axes.flat, panels):
@@ -155,7 +250,18 @@ def bar_grid(panels: Sequence[BarPanel], title: str, ncols: int = 4, panel_size:
 
 
 def png_bytes(fig: plt.Figure, dpi: int = 130) -> bytes:
-    """Render `fig` to PNG bytes (no timestamp metadata) and close it."""
+    """Render `fig` to PNG bytes (no timestamp metadata) and close it.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+    dpi : int
+        Resolution (dots per inch).
+
+    Returns
+    -------
+    bytes
+    """
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi, metadata={"Software": None})
     plt.close(fig)
@@ -164,7 +270,19 @@ def png_bytes(fig: plt.Figure, dpi: int = 130) -> bytes:
 
 @dataclass(frozen=True)
 class Axes:
-    """One x-y axes: curves, axis labels, title, log scales."""
+    """One x-y axes.
+
+    Attributes
+    ----------
+    curves : sequence of Curve
+    xlabel, ylabel : str
+        Axis labels with units.
+    title : str
+    logx, logy : bool
+        Logarithmic axes.
+    marker : str
+        Unused marker hint (kept for compatibility).
+    """
 
     curves: Sequence[Curve]
     xlabel: str
@@ -176,7 +294,20 @@ class Axes:
 
 
 def xy_figure(axes_specs: Sequence[Axes], title: str, width: float = 12.0, height: float = 5.0) -> plt.Figure:
-    """Side-by-side x-y plots (each with its own axes labels)."""
+    """Side-by-side x-y plots (each with its own axes labels).
+
+    Parameters
+    ----------
+    axes_specs : sequence of Axes
+    title : str
+        Figure title.
+    width, height : float
+        Figure size (inches).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     fig, axes = plt.subplots(1, len(axes_specs), figsize=(width, height), squeeze=False)
     for ax, spec in zip(axes[0], axes_specs):
         for k, c in enumerate(spec.curves):

@@ -1,33 +1,86 @@
-"""The helper that problems/*.py use to report: progress lines, JSON-safe summaries, atomic writes.
+"""What problems/*.py share: the :class:`Summary` a study's ``run()`` returns, its command line, and the writers.
 
-In: a study's name, its summary (nested dicts of numbers, strings, numpy arrays) and its figures
-and tables. Out: ``results/<name>/summary.json`` plus the figures (PNG) and tables (Markdown),
-each written to a temporary file and renamed into place, so an interrupted run never leaves a
-half-written file and never destroys the previous result. The only module that writes files.
+In: a study's name, its ``run(config) -> Summary``, its configurations and its figure and table
+makers. Out: ``results/<name>/`` with ``summary.json`` (the summary's record plus a ``provenance``
+key), the figures (PNG) and the tables (Markdown), each written to a temporary file and renamed
+into place, so an interrupted run never leaves a half-written file and never destroys the previous
+result. The only module that writes files.
 
 Results are deterministic: everything that changes from run to run (wall times, versions) goes
-under the ``provenance`` key of the summary.
+under the ``provenance`` key of the summary. A quick run (``--quick``) writes to
+``results/<name>-quick/``, never over the committed full results.
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import math
 import os
 import platform
+import shutil
 import sys
 import tempfile
 import time
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-__all__ = ["results_dir", "to_jsonable", "write_json", "write_text", "save_figure", "write_results", "Progress", "provenance"]
+from .errors import ParameterError
+
+__all__ = ["Summary", "main", "results_dir", "to_jsonable", "write_json", "write_text", "save_figure", "write_results",
+           "Progress", "provenance"]
+
+
+@dataclass(frozen=True, eq=False)
+class Summary:
+    """What a study's ``run(config)`` returns: the record for ``summary.json`` and what its figures need.
+
+    Attributes
+    ----------
+    study : str
+        The study's name (its results folder).
+    record : dict
+        JSON-able content of ``summary.json`` (numbers in SI units unless a key names its unit).
+    data : Any
+        In-memory products the figures and tables are made from (trajectories, arrays); never written.
+    wall_time_s : float
+        Seconds the run took (s).
+    """
+
+    study: str
+    record: dict
+    data: Any = None
+    wall_time_s: float = 0.0
+    started: float = field(default=0.0, repr=False)
+
+    def __getitem__(self, key: str) -> Any:
+        """``summary[key]`` reads the record."""
+        return self.record[key]
+
+    def __contains__(self, key: str) -> bool:
+        return key in self.record
+
+    def with_provenance(self) -> dict:
+        """The record with the ``provenance`` key (versions, machine, wall time) last."""
+        return {**{k: v for k, v in self.record.items() if k != "provenance"}, "provenance": provenance(self.started)}
 
 
 def results_dir(name: str) -> Path:
-    """``$TETHER_OCP_RESULTS/<name>`` if set, else ``<repo>/results/<name>`` (created)."""
+    """``$TETHER_OCP_RESULTS/<name>`` if set, else ``<repo>/results/<name>`` (created).
+
+    Parameters
+    ----------
+    name : str
+        The study's results folder name.
+
+    Returns
+    -------
+    Path
+    """
     root = os.environ.get("TETHER_OCP_RESULTS")
     base = Path(root) if root else Path(__file__).resolve().parents[1] / "results"
     out = base / name
@@ -40,6 +93,18 @@ def to_jsonable(obj: Any, digits: int = 10) -> Any:
 
     Floats are rounded to `digits` significant digits so that reruns are byte-identical across
     last-bit floating-point noise; NaN and inf become the strings "nan", "inf", "-inf".
+
+    Parameters
+    ----------
+    obj : Any
+        Nested dicts, lists, tuples, numpy arrays and scalars.
+    digits : int
+        Significant digits kept of each float.
+
+    Returns
+    -------
+    Any
+        The JSON-safe value.
     """
     if isinstance(obj, dict):
         return {str(k): to_jsonable(v, digits) for k, v in obj.items()}
@@ -63,12 +128,34 @@ def to_jsonable(obj: Any, digits: int = 10) -> Any:
     return obj
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def _umask_mode(directory: bool = False) -> int:
+    """The mode a new file (or folder) gets under the process's umask (mkstemp and mkdtemp would give 0600, 0700)."""
+    return (0o777 if directory else 0o666) & ~_umask()
+
+
+def _fsync_dir(path: Path) -> None:
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
 def _atomic_write(path: Path, data: bytes) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.chmod(tmp, _umask_mode())
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
@@ -77,17 +164,51 @@ def _atomic_write(path: Path, data: bytes) -> None:
 
 
 def write_json(path: Path, summary: dict) -> Path:
+    """Write `summary` (made JSON-safe by :func:`to_jsonable`) to `path` atomically.
+
+    Parameters
+    ----------
+    path : Path
+    summary : dict
+
+    Returns
+    -------
+    Path
+    """
     _atomic_write(Path(path), (json.dumps(to_jsonable(summary), indent=2, sort_keys=False) + "\n").encode())
     return Path(path)
 
 
 def write_text(path: Path, text: str) -> Path:
+    """Write `text` to `path` atomically.
+
+    Parameters
+    ----------
+    path : Path
+    text : str
+
+    Returns
+    -------
+    Path
+    """
     _atomic_write(Path(path), text.encode())
     return Path(path)
 
 
 def save_figure(fig, path: Path, dpi: int = 130) -> Path:
-    """Save a matplotlib figure atomically as PNG (deterministic metadata) and close it."""
+    """Save a matplotlib figure atomically as PNG (deterministic metadata) and close it.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+    path : Path
+    dpi : int
+        Resolution (dots per inch).
+
+    Returns
+    -------
+    Path
+    """
     from .plotting import png_bytes
 
     _atomic_write(Path(path), png_bytes(fig, dpi=dpi))
@@ -95,16 +216,26 @@ def save_figure(fig, path: Path, dpi: int = 130) -> Path:
 
 
 def provenance(started: float) -> dict:
-    import casadi
-    import scipy
+    """Versions, machine and the wall time since `started` (a ``time.perf_counter()`` value, s).
 
-    from . import __version__
+    Parameters
+    ----------
+    started : float
+        ``time.perf_counter()`` at the start of the run (s).
+
+    Returns
+    -------
+    dict
+    """
+    from importlib.metadata import version
+
+    from ._version import __version__
 
     return {
         "tether_ocp": __version__,
-        "casadi": casadi.__version__,
+        "casadi": version("casadi"),
         "numpy": np.__version__,
-        "scipy": scipy.__version__,
+        "scipy": version("scipy"),
         "python": sys.version.split()[0],
         "machine": platform.machine(),
         "wall_time_s": round(time.perf_counter() - started, 2),
@@ -112,29 +243,151 @@ def provenance(started: float) -> dict:
 
 
 class Progress:
-    """Prints 'case k of N' lines with elapsed time to stderr."""
+    """Prints 'case k of N' lines with elapsed time to stderr.
+
+    Parameters
+    ----------
+    study : str
+        The study's name (prefix of every line).
+    total : int, optional
+        Number of cases, when known.
+    """
 
     def __init__(self, study: str, total: int | None = None) -> None:
         self.study, self.total, self.start, self.k = study, total, time.perf_counter(), 0
 
     def step(self, what: str) -> None:
+        """Announce the next case."""
         self.k += 1
         of = f" of {self.total}" if self.total else ""
         print(f"[{self.study}] case {self.k}{of} ({time.perf_counter() - self.start:6.1f} s): {what}", file=sys.stderr, flush=True)
 
     def note(self, what: str) -> None:
+        """A line of news without a case number."""
         print(f"[{self.study}] ({time.perf_counter() - self.start:6.1f} s) {what}", file=sys.stderr, flush=True)
 
 
-def write_results(name: str, summary: dict, figures=(), texts: dict[str, str] | None = None, progress: Progress | None = None) -> Path:
-    """Write one study's results into ``results/<name>/``: each (file name, figure) of `figures` as PNG,
-    each (file name, text) of `texts`, and `summary.json` last (so a complete summary means complete results)."""
-    out = results_dir(name)
-    for fname, fig in figures:
-        save_figure(fig, out / fname)
+def _check_name(what: str, name: str) -> str:
+    """A plain file or folder name: no separator, not '.' or '..', not hidden."""
+    if not isinstance(name, str) or not name or name in (".", "..") or name.startswith(".") or "/" in name or "\\" in name \
+            or os.sep in name or "\0" in name:
+        raise ParameterError(f"`{what}` must be a plain file name inside results/<study>/ (no path separator, not hidden, "
+                             f"not '..'); got {name!r}.")
+    return name
+
+
+def _serialise(summary: dict, figures, texts: dict[str, str] | None) -> dict[str, bytes]:
+    """Every file of a result set as bytes, made before anything is written (a failure leaves the disk untouched)."""
+    from .plotting import png_bytes
+
+    files: dict[str, bytes] = {}
     for fname, text in (texts or {}).items():
-        write_text(out / fname, text)
-    write_json(out / "summary.json", summary)
+        files[_check_name("texts", fname)] = text.encode()
+    for fname, fig in figures:
+        files[_check_name("figures", fname)] = png_bytes(fig)
+    files["summary.json"] = (json.dumps(to_jsonable(summary), indent=2, sort_keys=False, allow_nan=False) + "\n").encode()
+    return files
+
+
+def write_results(name: str, summary: dict, figures=(), texts: dict[str, str] | None = None, progress: Progress | None = None) -> Path:
+    """Write one study's result set into ``results/<name>/``, whole or not at all.
+
+    Everything is serialised first (a summary that is not JSON-serialisable, or a figure that fails
+    to render, raises before any file is touched); the files are written into a fresh temporary
+    folder beside the target and fsynced, and the folder is swapped in by rename: the old set is
+    renamed aside, the new one into place, and the old one removed, so files of an earlier run never
+    mix with a new run's (a stale figure of a full run beside a quick run's summary). Files get the
+    umask's mode. Leftovers of an interrupted earlier write (``.<name>.new-*`` and ``.<name>.old-*``
+    folders) are cleared first; if a kill came between the two renames the old set is restored.
+
+    Parameters
+    ----------
+    name : str
+        The results folder: a plain name (``"station_keeping"``, ``"station_keeping-quick"``).
+    summary : dict
+        Content of ``summary.json``.
+    figures : iterable of (str, Figure)
+        PNG file names (plain names) and their figures.
+    texts : dict of str -> str, optional
+        Text file names (plain names) and their contents.
+    progress : Progress, optional
+        Told where the results went.
+
+    Returns
+    -------
+    Path
+        The results folder.
+    """
+    _check_name("name", name)
+    files = _serialise(summary, figures, texts)
+    target = results_dir(name)
+    base = target.parent
+    _recover(base, name)
+    new = Path(tempfile.mkdtemp(dir=base, prefix=f".{name}.new-"))
+    try:
+        os.chmod(new, _umask_mode(directory=True))
+        for fname, data in files.items():
+            _atomic_write(new / fname, data)
+        _fsync_dir(new)
+        old = base / f".{name}.old-{os.getpid()}"
+        if target.exists():
+            os.rename(target, old)
+        os.rename(new, target)
+        _fsync_dir(base)
+    except BaseException:
+        shutil.rmtree(new, ignore_errors=True)
+        raise
+    shutil.rmtree(old, ignore_errors=True)
     if progress is not None:
-        progress.note(f"wrote {out}")
-    return out
+        progress.note(f"wrote {target}")
+    return target
+
+
+def _recover(base: Path, name: str) -> None:
+    """Clear leftovers of an interrupted write; restore the old set if the new one never arrived."""
+    target = base / name
+    for left in base.glob(f".{name}.old-*"):
+        if not target.exists() or not any(target.iterdir()):
+            if target.exists():
+                target.rmdir()
+            os.rename(left, target)
+        else:
+            shutil.rmtree(left, ignore_errors=True)
+    for left in base.glob(f".{name}.new-*"):
+        shutil.rmtree(left, ignore_errors=True)
+
+
+def main(study: str, run: Callable[[Any], Summary], config: Any, quick: Any, *,
+         figures: Callable[[Summary], Iterable] | None = None, tables: Callable[[Summary], dict[str, str]] | None = None,
+         argv: list[str] | None = None) -> Summary:
+    """The command line every study shares: ``python problems/<study>.py [--quick]``.
+
+    Runs ``run(config)`` (or ``run(quick)`` with ``--quick``) and writes ``results/<study>/``
+    (``results/<study>-quick/`` for a quick run): ``summary.json`` with provenance, the figures of
+    ``figures(summary)`` and the tables of ``tables(summary)``.
+
+    Parameters
+    ----------
+    study : str
+        The study's name.
+    run : callable Config -> Summary
+        The study's computation (writes nothing).
+    config, quick : Config
+        The full and the quick configuration.
+    figures : callable Summary -> iterable of (file name, Figure), optional
+    tables : callable Summary -> dict of file name -> Markdown text, optional
+    argv : list of str, optional
+        The arguments (default ``sys.argv[1:]``).
+
+    Returns
+    -------
+    Summary
+    """
+    parser = argparse.ArgumentParser(prog=f"problems/{study}.py", description=f"Run the {study} study and write results/{study}/.")
+    parser.add_argument("--quick", action="store_true", help=f"the quick configuration, written to results/{study}-quick/")
+    args = parser.parse_args(sys.argv[1:] if argv is None else argv)
+    summary = run(quick if args.quick else config)
+    prog = Progress(study)
+    write_results(f"{study}-quick" if args.quick else study, summary.with_provenance(),
+                  figures(summary) if figures is not None else (), tables(summary) if tables is not None else None, prog)
+    return summary

@@ -7,22 +7,35 @@ package uses where the paper gives no Q and R; studies sweep them rather than tr
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
 from .errors import ParameterError
+from .lqr import bryson
 from .model import TetherModel
 
-__all__ = ["StateLimits", "max_state_vector", "DEFAULT_CONTROL_LIMITS", "max_control_vector", "TERMINAL_LIMITS"]
+__all__ = ["StateLimits", "tether_weighted", "maneuver_weights", "max_state_vector", "DEFAULT_CONTROL_LIMITS", "max_control_vector", "TERMINAL_LIMITS"]
 
 
 @dataclass(frozen=True)
 class StateLimits:
     """Largest acceptable deviations (Bryson's rule), SI units.
 
-    tether_angle (rad), stretch (m), attitude (rad), tether_rate (rad/s: v1, v2 enter as L * rate),
-    stretch_rate (m/s), body_rate (rad/s).
+    Attributes
+    ----------
+    tether_angle : float
+        Tether angles phi_j, theta_j (rad).
+    stretch : float
+        Stretches eps_j (m).
+    attitude : float
+        Euler angles Phi, Theta, Psi (rad).
+    tether_rate : float
+        Tether angle rates (rad/s); the segment velocities v1, v2 enter as L times this (m/s).
+    stretch_rate : float
+        Stretch rates v3 (m/s).
+    body_rate : float
+        Body rates p, q, r (rad/s).
     """
 
     tether_angle: float = np.radians(1.0)
@@ -38,8 +51,47 @@ class StateLimits:
                 raise ParameterError(f"`StateLimits.{name}` must be positive (inf = unweighted); got {v!r}.")
 
 
+def tether_weighted(weight: float, limits: StateLimits | None = None) -> StateLimits:
+    """`limits` (default :class:`StateLimits`) with the tether's bounds divided by `weight`.
+
+    The tether's bounds are its angle, angle rate, stretch and stretch rate; the vehicle's attitude
+    and body-rate bounds are kept. A `weight` above 1 makes the tether's motion costlier in Bryson's
+    rule, i.e. asks for a faster tether response.
+
+    Parameters
+    ----------
+    weight : float
+        Divisor of the tether's bounds (dimensionless), > 0.
+    limits : StateLimits, optional
+        The bounds to start from (SI units).
+
+    Returns
+    -------
+    StateLimits
+    """
+    if not (isinstance(weight, (int, float, np.floating)) and not isinstance(weight, bool) and np.isfinite(weight) and weight > 0):
+        raise ParameterError(f"`weight` must be a positive finite number; got {weight!r}.")
+    d = StateLimits() if limits is None else limits
+    return replace(d, tether_angle=d.tether_angle / weight, tether_rate=d.tether_rate / weight,
+                   stretch=d.stretch / weight, stretch_rate=d.stretch_rate / weight)
+
+
 def max_state_vector(model: TetherModel, x_eq: np.ndarray, limits: StateLimits = StateLimits()) -> np.ndarray:
-    """Per-state Bryson bounds in the model's order; segment velocities scale with each segment's length."""
+    """Per-state Bryson bounds in the model's order; segment velocities scale with each segment's length.
+
+    Parameters
+    ----------
+    model : TetherModel
+    x_eq : ndarray, shape (nx,)
+        Operating state (SI units): the stretched segment lengths scale the velocity bounds.
+    limits : StateLimits
+        The bounds (SI units).
+
+    Returns
+    -------
+    ndarray, shape (nx,)
+        Bounds in SI units (rad, m, m/s, rad/s).
+    """
     x_eq = model.check_state(x_eq)
     out = np.empty(model.nx)
     for j in range(1, model.n_segments + 1):
@@ -58,7 +110,20 @@ DEFAULT_CONTROL_LIMITS = {"aero": np.radians([20.0, 20.0, 20.0]), "thrust": np.a
 
 
 def max_control_vector(model: TetherModel, scale: float = 1.0) -> np.ndarray:
-    """Bryson bounds on the inputs: :data:`DEFAULT_CONTROL_LIMITS` times `scale` (> 0)."""
+    """Bryson bounds on the inputs: :data:`DEFAULT_CONTROL_LIMITS` times `scale`.
+
+    Parameters
+    ----------
+    model : TetherModel
+        Its control kind picks the defaults.
+    scale : float
+        Factor on the defaults (dimensionless), > 0.
+
+    Returns
+    -------
+    ndarray, shape (nu,)
+        Bounds in SI units (rad, or N and N m).
+    """
     if not (np.isfinite(scale) and scale > 0):
         raise ParameterError(f"`scale` must be positive; got {scale!r}.")
     return DEFAULT_CONTROL_LIMITS[model.control] * scale
@@ -68,3 +133,29 @@ def max_control_vector(model: TetherModel, scale: float = 1.0) -> np.ndarray:
 #: 1 deg attitude, and rates small enough that the vehicle arrives at rest.
 TERMINAL_LIMITS = StateLimits(tether_angle=np.radians(0.01), stretch=5.0, attitude=np.radians(1.0), tether_rate=1e-6,
                               stretch_rate=0.01, body_rate=1e-3)
+
+
+def maneuver_weights(model: TetherModel, x_eq: np.ndarray, terminal: StateLimits = TERMINAL_LIMITS
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The weights of the terminal maneuvers (Eq. 20) by Bryson's rule: ``(Q_bryson, R, S_f)``.
+
+    ``Q_bryson, R = bryson(max_state_vector(model, x_eq), max_control_vector(model))`` and
+    ``S_f = diag(1 / max_state_vector(model, x_eq, terminal)^2)``; the studies scale the running
+    weight (``Q = 1e-3 Q_bryson``: moving is cheap, arriving counts).
+
+    Parameters
+    ----------
+    model : TetherModel
+    x_eq : ndarray, shape (nx,)
+        Operating state (SI units).
+    terminal : StateLimits
+        Terminal tolerances (SI units); :data:`TERMINAL_LIMITS` by default.
+
+    Returns
+    -------
+    Q_bryson : ndarray, shape (nx, nx)
+    R : ndarray, shape (nu, nu)
+    S_f : ndarray, shape (nx, nx)
+    """
+    Qb, R = bryson(max_state_vector(model, x_eq), max_control_vector(model))
+    return Qb, R, np.diag(1.0 / max_state_vector(model, x_eq, terminal) ** 2)
