@@ -79,3 +79,60 @@ def test_bad_arguments():
         find_equilibrium("model")
     with pytest.raises(ParameterError, match=r"`u` must have shape \(3,\)"):
         find_equilibrium(m, u=np.zeros(6))
+
+
+def _orbit_at(altitude_m, **tether):
+    from dataclasses import replace
+
+    from tether_ocp.params import R_EARTH
+
+    p = paper_1994()
+    return replace(p, orbit=replace(p.orbit, radius=R_EARTH + altitude_m), tether=replace(p.tether, **tether))
+
+
+def test_orbit_above_the_atmosphere_table_is_unphysical():
+    m = build_model(_orbit_at(1300e3), 1)
+    eq = find_equilibrium(m)
+    assert not eq.success and eq.status == "unphysical"
+    assert "altitude 1198.9" in eq.message and "outside the range 0-1000 km" in eq.message
+    assert eq.residual < 1e-9 and 0 < eq.x[m.idx_eps(1)] < 2e3  # a sane root (the tail), not 7,245 km
+
+
+def test_overstretched_tether_is_unphysical():
+    m = build_model(_orbit_at(60e3, length=30e3), 1)  # the vehicle at ~30 km: dense air, enormous drag
+    eq = find_equilibrium(m)
+    assert not eq.success and eq.status == "unphysical"
+    assert "segment 1 is stretched by" in eq.message and "more than 10 %" in eq.message
+
+
+def test_slack_root_is_unphysical():
+    from tether_ocp.equilibrium import _unphysical
+
+    m = build_model(paper_1994(), 3)
+    eq = find_equilibrium(m)
+    x = eq.x.copy()
+    x[m.idx_eps(2)] = -1.0
+    assert _unphysical(m, x, eq.u, 0.0) == ["segment 2 is slack (eps_2 = -1 m <= 0)"]
+
+
+def test_physical_checks_do_not_touch_valid_results():
+    m, eq = model_and_equilibrium(1, "aero")
+    assert eq.success and eq.status == "converged" and eq.message.startswith("converged in")
+    from tether_ocp.equilibrium import _unphysical
+
+    assert _unphysical(m, eq.x, eq.u, 0.0) == []
+    x = eq.x.copy()
+    x[m.idx_eps(1)] = 0.2 * m.sigma[0]
+    assert "more than 10 %" in _unphysical(m, x, eq.u, 0.0)[0]
+    assert _unphysical(m, np.full(m.nx, np.nan), eq.u, 0.0) == ["the state or control is not finite"]
+
+
+@pytest.mark.parametrize("kw, match", [({"x0": "start"}, r"`x` must be a real array"),
+                                       ({"x0": np.full(12, np.nan)}, r"`x` must be finite; state `phi_1`"),
+                                       ({"u": [0.0, np.nan, 0.0]}, r"`u` must be finite; input `delta_r`"),
+                                       ({"tol": True}, "`tol` must be a positive finite number"),
+                                       ({"held": {"theta_1": "0.2"}}, r"`held\['theta_1'\]` must be a finite number")])
+def test_bad_arguments_are_named(kw, match):
+    m, _ = model_and_equilibrium(1, "aero")
+    with pytest.raises(ParameterError, match=match):
+        find_equilibrium(m, **kw)

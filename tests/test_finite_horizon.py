@@ -430,3 +430,22 @@ def test_polynomial_tracking_validates_like_finite_horizon_lq():
         polynomial_tracking_lq(A, B, Q, R, **{**kw, "t_f": 0.0}, z_r_coeffs=np.zeros((2, 2)))
     with pytest.raises(ShapeError, match=r"`x0` must have shape \(2,\)"):
         polynomial_tracking_lq(A, B, Q, R, **kw, z_r_coeffs=np.zeros((2, 2))).cost(np.zeros(3))
+
+
+# ---------------------------------------------------------------- issue 13: no silent NaN
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")
+def test_an_unreachable_unstable_mode_overflows_into_a_failure_not_nan_gains():
+    A, B = np.diag([1.0, -1.0]), np.array([[0.0], [1.0]])
+    lq = finite_horizon_lq(A, B, np.eye(2), [[1.0]], S_f=np.eye(2), z_f=np.zeros(2), t_f=400.0)
+    assert not np.all(np.isfinite(lq.K_grid))  # the overflow is real: e^(2 * 400)
+    assert lq.success is False
+    assert "overflowed" in lq.message and "S" in lq.message and "not finite at t = " in lq.message
+    assert "unstable mode the input cannot reach" in lq.message and "eigenvalue(s) 1 1/s" in lq.message
+    from tether_ocp.finite_horizon import polynomial_tracking_lq
+    poly = polynomial_tracking_lq(A, B, np.eye(2), [[1.0]], S_f=np.eye(2), z_f=np.zeros(2), t_f=400.0, z_r_coeffs=np.zeros((2, 2)))
+    assert poly.success is False and "overflowed" in poly.message
+
+
+def test_the_same_unreachable_mode_over_a_short_horizon_is_finite_and_succeeds():
+    lq = finite_horizon_lq(np.diag([1.0, -1.0]), [[0.0], [1.0]], np.eye(2), [[1.0]], S_f=np.eye(2), z_f=np.zeros(2), t_f=10.0)
+    assert lq.success and np.all(np.isfinite(lq.S_grid)) and np.all(np.isfinite(lq.K_grid))

@@ -200,3 +200,44 @@ def test_paper_units_and_repr():
     assert np.array_equal(lin.normalization, T)
     text = repr(lin)
     assert "nx=12" in text and "nu=3" in text and len(text) < 200
+
+
+def _failed_equilibrium():
+    m, _ = model_and_equilibrium(1, "aero")
+    bad = find_equilibrium(m, max_iter=1, x0=np.r_[0.0, 0.5, 10.0, np.zeros(9)])
+    assert not bad.success
+    return m, bad
+
+
+def test_linearize_refuses_a_failed_equilibrium():
+    from tether_ocp import ParameterError
+
+    m, bad = _failed_equilibrium()
+    with pytest.raises(ParameterError, match=r"`equilibrium` did not succeed \(status 'max_iterations': no convergence.*allow_unconverged=True"):
+        linearize(m, bad)
+    lin = linearize(m, bad, allow_unconverged=True)
+    assert np.array_equal(lin.x_eq, bad.x)
+    lin_state = linearize(m, bad.x, bad.u)  # a plain operating point stays allowed
+    assert np.array_equal(lin_state.A, lin.A)
+
+
+@pytest.mark.parametrize("call, match", [
+    (lambda m, eq: linearize(m, np.full(m.nx, np.nan)), r"`x` must be finite; state `phi_1`"),
+    (lambda m, eq: linearize(m, eq.x, [np.inf, 0.0, 0.0]), r"`u` must be finite; input `delta_e`"),
+    (lambda m, eq: linearize(m, "eq"), r"`x` must be a real array"),
+    (lambda m, eq: linearize(m, eq, t=np.nan), "`t` must be a finite number"),
+    (lambda m, eq: linearize(m, eq, allow_unconverged=1), "`allow_unconverged` must be a bool"),
+    (lambda m, eq: linearize(m, eq, np.zeros(3)), "`u_eq` is given with an Equilibrium"),
+    (lambda m, eq: modal_analysis((m, eq)), "`lin` must be a LinearSystem"),
+    (lambda m, eq: controllability(linearize(m, eq), weak_tol=-1.0), "`weak_tol` must be a positive"),
+    (lambda m, eq: LinearSystem(np.full((12, 12), np.nan), np.zeros((12, 3)), eq.x, eq.u, m.state_names, m.input_names),
+     r"`A` must be finite"),
+    (lambda m, eq: LinearSystem(np.zeros((12, 12)), np.zeros((11, 3)), eq.x, eq.u, m.state_names, m.input_names),
+     r"`B` must have shape \(12, 3\)"),
+])
+def test_bad_operating_points_and_systems_are_named(call, match):
+    from tether_ocp import ParameterError
+
+    m, eq = model_and_equilibrium(1, "aero")
+    with pytest.raises(ParameterError, match=match):
+        call(m, eq)

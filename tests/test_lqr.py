@@ -492,3 +492,9 @@ def test_every_argument_is_documented(func):
     assert doc and "Parameters\n----------" in doc and "Returns\n-------" in doc
     for name in inspect.signature(func).parameters:
         assert f"\n{name} : " in doc, f"{func.__name__}: argument `{name}` is not documented"
+
+
+@pytest.mark.parametrize("bad", ["1", b"1", [True, False], np.array(["1.0"])])
+def test_bryson_refuses_strings_and_booleans(bad):
+    with pytest.raises(ParameterError, match="`max_state` must be a real 1-D array"):
+        bryson(bad, [1.0])

@@ -306,3 +306,74 @@ def test_model_repr_is_short_and_jacobians_are_cached():
     text = repr(m)
     assert "n_segments=1" in text and "nx=12" in text and "'aero'" in text and len(text) < 300
     assert m.jacobians() is m.jacobians()
+
+
+def _density_and_slope(atm):
+    import casadi as ca
+
+    h = ca.SX.sym("h")
+    rho = atm.density_expr(h)
+    return ca.Function("rho", [h], [rho, ca.jacobian(rho, h)]).map(1)
+
+
+def test_ussa1976_inside_its_table_is_the_spline_bitwise():
+    import casadi as ca
+    from tether_ocp.atmosphere import _ussa1976_log_interpolant
+
+    atm = USStandardAtmosphere1976(1.3)
+    assert atm.altitude_range == (0.0, 1000e3)
+    h = np.concatenate([np.linspace(0.0, 1000e3, 4001), np.arange(0.0, 1000e3 + 1, 1e3)])
+    spline = 1.3 * np.exp(np.array(_ussa1976_log_interpolant()(h)).ravel())  # the formula before the tails
+    assert atm.density(h).tobytes() == spline.tobytes()
+    hs = ca.SX.sym("h")
+    f = ca.Function("rho", [hs], [atm.density_expr(hs), ca.jacobian(atm.density_expr(hs), hs)])
+    ref = ca.Function("ref", [hs], [1.3 * ca.exp(_ussa1976_log_interpolant()(hs)),
+                                    ca.jacobian(1.3 * ca.exp(_ussa1976_log_interpolant()(hs)), hs)])
+    for new, old in zip(f(h[None, :]), ref(h[None, :])):
+        assert np.array(new).tobytes() == np.array(old).tobytes()
+
+
+@pytest.mark.parametrize("edge", [0.0, 1000e3])
+def test_ussa1976_is_continuous_with_its_slope_at_both_ends(edge):
+    atm = USStandardAtmosphere1976()
+    f = _density_and_slope(atm)
+    d = 1e-6  # m
+    (r_in, s_in), (r_out, s_out) = [[float(v) for v in f(edge + sgn * d)] for sgn in ((1, -1) if edge == 0.0 else (-1, 1))]
+    assert r_out == pytest.approx(r_in, rel=1e-8) and s_out == pytest.approx(s_in, rel=1e-6)
+    assert atm.density(edge + (-d if edge == 0.0 else d)) == pytest.approx(r_out, rel=1e-15)
+    # the tail is exponential with the local scale height -rho / (d rho / dh) at the table's end
+    H = -r_in / s_in
+    far = edge + (-2e3 if edge == 0.0 else 300e3)
+    assert atm.density(far) == pytest.approx(r_in * np.exp(-(far - edge) / H), rel=1e-6)
+    assert 0 < atm.density(far) < 10.0 and (atm.density(far) < 1e-14 if edge else atm.density(far) > 1.225)
+
+
+def test_ussa1976_no_longer_returns_one_outside_its_table():
+    atm = USStandardAtmosphere1976()
+    assert atm.density(1000.001e3) == pytest.approx(atm.density(1000e3), rel=1e-6)
+    assert atm.density(1300e3) < atm.density(1000e3) < 1e-14
+    assert atm.density(np.array([-1.0, 1300e3])).shape == (2,)
+
+
+@pytest.mark.parametrize("bad, match", [
+    ("abc", r"`x` must be a real array of shape \(12,\) for n_segments=1; got 'abc'"),
+    (None, r"`x` must be a real array of shape \(12,\)"),
+    ([True] * 12, "boolean array"),
+    (np.r_[0.0, np.nan, np.zeros(10)], r"`x` must be finite; state `theta_1` \(index 1\) is nan"),
+    (np.r_[np.zeros(11), np.inf], r"state `r` \(index 11\) is inf"),
+    (1j * np.ones(12), "nonzero imaginary parts"),
+])
+def test_check_state_refuses_non_numbers(bad, match):
+    m, _ = model_and_equilibrium(1, "aero")
+    with pytest.raises(ParameterError, match=match):
+        m.check_state(bad)
+
+
+@pytest.mark.parametrize("bad, match", [("abc", r"`u` must be a real array of shape \(3,\)"),
+                                        ([0.0, np.nan, 0.0], r"`u` must be finite; input `delta_r` \(index 1\) is nan"),
+                                        ([True, False, True], "boolean array")])
+def test_check_input_refuses_non_numbers(bad, match):
+    m, eq = model_and_equilibrium(1, "aero")
+    with pytest.raises(ParameterError, match=match):
+        m.check_input(bad)
+    assert np.array_equal(m.check_state(eq.x[:, None]), eq.x)  # a column is still accepted

@@ -580,3 +580,25 @@ def test_paper_model_closed_loop_with_slack_bound():
     assert sum(np.max(np.abs(s.u - eq.u)) > 0.35 - 1e-9 for s in steps) >= 3
     assert all(np.all(s.predicted_x[1:, model.idx_eps(1)] >= -1e-3) for s in steps)
     assert (x - eq.x) @ P @ (x - eq.x) < value0
+
+
+# ---------------------------------------------------------------- issue 13: ShrinkingHorizonMPC checks at construction
+def _shrinking_args(**kw):
+    from tether_ocp.linearization import LinearSystem
+    lin = LinearSystem(A=np.array([[0.0, 1.0], [0.0, 0.0]]), B=np.array([[0.0], [1.0]]), x_eq=np.zeros(2), u_eq=np.zeros(1),
+                       state_names=("p", "v"), input_names=("a",))
+    return dict(lin=lin, Q=np.eye(2), R=np.eye(1), S_f=np.eye(2), z_f=np.zeros(2), eq=(np.zeros(2), np.zeros(1)), t_f=1.0,
+                dt=0.1, limits=(np.array([-1.0]), np.array([1.0])), x_min=np.full(2, -np.inf)) | kw
+
+
+@pytest.mark.parametrize("bad, match", [
+    (dict(Q=-np.eye(2)), "`Q` must be positive semidefinite"),
+    (dict(R=np.zeros((1, 1))), "`R` must be positive definite"),
+    (dict(S_f=np.array([[1.0, 2.0], [0.0, 1.0]])), "`S_f` must be symmetric"),
+    (dict(limits=(np.array([0.5]), np.array([1.0]))), "`u_eq` must lie within"),
+    (dict(lin="lin"), "`lin` must be a LinearSystem"),
+])
+def test_shrinking_horizon_mpc_refuses_bad_weights_and_bounds_at_construction(bad, match):
+    with pytest.raises(ParameterError, match=match):
+        ShrinkingHorizonMPC(**_shrinking_args(**bad))
+    ShrinkingHorizonMPC(**_shrinking_args())  # the valid one builds

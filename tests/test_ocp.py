@@ -402,3 +402,93 @@ def test_tension_bounds_hold_and_are_reported():
     assert tension.min() >= t_min * (1 - 1e-6) and r.cost >= free.cost
     act = {a["name"]: a for a in r.activity}
     assert act["tension"]["n_active"] > 0 and act["tension"]["multiplier_sum"] > 0
+
+
+# ---------------------------------------------------------------- issue 13: early, named errors
+def _lin2():
+    from tether_ocp.linearization import LinearSystem
+    return LinearSystem(A=np.array([[0.0, 1.0], [0.0, 0.0]]), B=np.array([[0.0], [1.0]]), x_eq=np.zeros(2), u_eq=np.zeros(1),
+                        state_names=("p", "v"), input_names=("a",))
+
+
+def _spec2(**kw):
+    return OCPSpec(**(dict(t_f=1.0, N=4, x0=np.zeros(2), x_eq=np.zeros(2), u_eq=np.zeros(1), Q=np.eye(2), R=np.eye(1),
+                           S_f=np.eye(2), z_f=np.array([1.0, 0.0])) | kw))
+
+
+@pytest.mark.parametrize("bad, match", [
+    (dict(Q=-np.eye(2)), r"`spec.Q` must be positive semidefinite; its smallest eigenvalue is -1"),
+    (dict(Q=np.array([[1.0, 1e-3], [0.0, 1.0]])), r"`spec.Q` must be symmetric"),
+    (dict(Q=np.array([[1.0, 3.0], [1.0, 1.0]])), r"`spec.Q` must be symmetric"),
+    (dict(R=-np.eye(1)), r"`spec.R` must be positive definite"),
+    (dict(S_f=np.diag([1.0, -1e-3])), r"`spec.S_f` must be positive semidefinite"),
+    (dict(S_f=np.diag([1.0, np.inf])), r"`spec.S_f` must be finite"),
+])
+def test_solve_ocp_checks_the_weights_like_lqr_before_building(bad, match):
+    import time
+    t0 = time.perf_counter()
+    with pytest.raises(ParameterError, match=match):
+        solve_ocp(_lin2(), _spec2(**bad))
+    assert time.perf_counter() - t0 < 1.0
+
+
+@pytest.mark.parametrize("bad, match", [
+    (dict(tol=np.nan), "`spec.tol`"), (dict(max_iter=True), "`spec.max_iter`"), (dict(max_iter=np.nan), "`spec.max_iter`"),
+    (dict(max_iter=-1), "`spec.max_iter`"), (dict(substeps=0), "`spec.substeps`"), (dict(degree=10), "`spec.degree`"),
+    (dict(degree=2.0), "`spec.degree`"), (dict(tol=-1e-8), "`spec.tol`"),
+])
+def test_numeric_options_are_refused_at_construction(bad, match):
+    with pytest.raises(ParameterError, match=match):
+        OCPOptions(**bad)
+    with pytest.raises(ParameterError, match=match):
+        _spec2(**bad)
+
+
+def test_numpy_integer_N_is_an_N():
+    r = solve_ocp(_lin2(), _spec2(N=np.int64(4)))
+    assert r.success and r.u.shape == (4, 1)
+
+
+@pytest.mark.parametrize("opts, match", [
+    ({"no_such_option": 1}, r"'no_such_option'.*No such IPOPT option"),
+    ({"max_iter": "many"}, r"'max_iter'.*type mismatch"),
+    ({"mu_strategy": "bogus"}, r"'mu_strategy'.*not a valid setting"),
+    ({"print_level": 0, "tol": -1.0}, r"'tol' = -1\.0"),
+])
+def test_bad_ipopt_options_are_a_parameter_error_naming_the_option(opts, match):
+    with pytest.raises(ParameterError, match=r"`spec.ipopt_options`.*" + match):
+        OCPOptions(ipopt_options=opts)
+
+
+def test_valid_ipopt_options_give_the_same_solution():
+    plain = solve_ocp(_lin2(), _spec2())
+    tuned = solve_ocp(_lin2(), _spec2(ipopt_options={"mu_strategy": "monotone"}))
+    assert tuned.success and np.array_equal(plain.u, tuned.u)
+
+
+@pytest.mark.skipif(not __import__("casadi").has_nlpsol("fatrop"), reason="no fatrop plugin")
+def test_bad_fatrop_options_are_a_parameter_error():
+    with pytest.raises(ParameterError, match=r"`spec.fatrop_options`.*'no_such_option'"):
+        OCPOptions(solver="fatrop", fatrop_options={"no_such_option": 1})
+
+
+def test_solve_time_statuses_without_a_point_are_not_blamed_on_a_constraint():
+    from tether_ocp.ocp.solve import _message
+    viol = {"terminal": 0.5, "dynamics": 0.0}
+    assert _message(False, "Invalid_Option", viol).startswith("Invalid_Option: Ipopt refused an option value")
+    assert "worst-violated" not in _message(False, "Invalid_Number_Detected", viol)
+    assert _message(False, "Infeasible_Problem_Detected", viol) == "Infeasible_Problem_Detected; worst-violated constraint: terminal (violation 0.5)"
+    assert "worst-violated constraint: terminal" in _message(False, "Maximum_Iterations_Exceeded", viol)
+    assert _message(True, "Solve_Succeeded", viol) == "Solve_Succeeded"
+
+
+def test_conflicting_bounds_are_named_by_constraint_not_by_lbx_index():
+    with pytest.raises(ParameterError, match=r"`control_bounds` and `push` cannot all hold: on input 0 at t = 0 s") as err:
+        solve_ocp(_lin2(), _spec2(constraints=(ControlBounds([-0.1], [0.1]), ControlBounds([0.5], [1.0], name="push"))))
+    assert "LBX" not in str(err.value)
+
+
+def test_an_infeasible_terminal_target_is_a_failed_result_naming_the_conflict():
+    r = solve_ocp(_lin2(), _spec2(constraints=(ControlBounds([-0.1], [0.1]), TerminalTarget(("p",)))))
+    assert r.success is False and r.status == "Infeasible_Problem_Detected"
+    assert "dropping control_bounds or terminal makes the problem feasible" in r.message

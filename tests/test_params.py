@@ -1,9 +1,10 @@
 """Parameter validation: one test per documented rule; the errors name the field, the rule and the value."""
 
+import dataclasses
+import math
 from dataclasses import replace
 
-import math
-
+import numpy as np
 import pytest
 
 from tether_ocp import (
@@ -32,7 +33,7 @@ def test_paper_preset_is_table_1():
 
 @pytest.mark.parametrize("field", ["mass", "Ixx", "Iyy", "Izz", "S", "c", "b"])
 def test_vehicle_positive(field):
-    with pytest.raises(ParameterError, match=rf"VehicleParams\.{field}` must be positive.*-1"):
+    with pytest.raises(ParameterError, match=rf"VehicleParams\.{field}` must be a positive finite number.*-1"):
         VehicleParams(**{field: -1.0})
 
 
@@ -59,7 +60,7 @@ def test_tether_positive(field):
 
 @pytest.mark.parametrize("field", ["linear_density", "diameter", "drag_coefficient"])
 def test_tether_nonnegative(field):
-    with pytest.raises(ParameterError, match=rf"TetherParams\.{field}` must be >= 0"):
+    with pytest.raises(ParameterError, match=rf"TetherParams\.{field}` must be a non-negative finite number"):
         TetherParams(**{field: -1e-3})
 
 
@@ -145,3 +146,60 @@ def test_lumped_mass_needs_density():
 def test_params_must_be_system_params():
     with pytest.raises(ParameterError, match="`params` must be a SystemParams"):
         build_model({"mass": 400}, 1)
+
+
+NUMERIC_FIELDS = [(cls, f.name) for cls in (VehicleParams, AeroCoefficients, TetherParams, OrbitParams)
+                  for f in dataclasses.fields(cls)] + [(USStandardAtmosphere1976, "density_scale")]
+
+
+def _build(cls, **kw):
+    if cls is ExponentialAtmosphere:
+        return cls(**{"rho0": 1e-7, "h0": 1e5, "H": 6e3, **kw})
+    return cls(**kw)
+
+
+@pytest.mark.parametrize("cls, name", NUMERIC_FIELDS + [(ExponentialAtmosphere, n) for n in ("rho0", "h0", "H")],
+                         ids=lambda v: v if isinstance(v, str) else v.__name__)
+@pytest.mark.parametrize("bad", [True, None, "1.0", math.nan, math.inf, [1.0]], ids=["bool", "None", "str", "nan", "inf", "list"])
+def test_every_numeric_field_is_a_finite_real_number(cls, name, bad):
+    with pytest.raises(ParameterError, match=rf"`{cls.__name__}\.{name}[` ].*must be a"):
+        _build(cls, **{name: bad})
+
+
+def test_true_is_not_one_kilogram():
+    with pytest.raises(ParameterError, match=r"`VehicleParams\.mass` must be a positive finite number \(kg\); got True of type bool"):
+        VehicleParams(mass=True)
+    with pytest.raises(ParameterError, match=r"`AeroCoefficients\.Cm_alpha` must be a finite number; got None"):
+        AeroCoefficients(Cm_alpha=None)
+
+
+def test_valid_numbers_are_kept_as_given():
+    # validation does not convert (a valid input computes exactly as before)
+    v = VehicleParams(mass=np.int64(400), Ixx=np.float64(17.4))
+    assert type(v.mass) is np.int64 and type(v.Ixx) is np.float64
+    assert ExponentialAtmosphere(1e-7, 100_000, 6000).h0 == 100_000
+
+
+@pytest.mark.parametrize("name", ["rotating_atmosphere", "aerodynamics"])
+@pytest.mark.parametrize("bad", [1, 0, "True", None])
+def test_switches_are_real_bools(name, bad):
+    with pytest.raises(ParameterError, match=rf"`SystemParams\.{name}` must be a bool"):
+        SystemParams(**{name: bad})
+    assert SystemParams(**{name: np.bool_(True)}).aerodynamics in (True, np.bool_(True))
+
+
+def test_system_name_is_a_string():
+    with pytest.raises(ParameterError, match=r"`SystemParams\.name` must be a string"):
+        SystemParams(name=None)
+
+
+@pytest.mark.parametrize("n", ["3", None, 2.0, [1]])
+def test_n_segments_of_other_types(n):
+    with pytest.raises(ParameterError, match="`n_segments` must be an integer"):
+        build_model(paper_1994(), n)
+
+
+def test_massless_tether_needs_one_segment():
+    with pytest.raises(ParameterError, match=r"`tether_mass`='none' leaves the inner nodes m_2\.\.m_3 without mass.*'lumped'.*n_segments=1"):
+        build_model(paper_1994(), 3, tether_mass="none")
+    assert build_model(paper_1994(), 1, tether_mass="none").n_segments == 1

@@ -49,7 +49,8 @@ def test_state_feedback_saturation_never_exceeded():
     K[0, m.idx_rates.start + 1] = 100.0  # a deliberately huge pitch-rate gain: commands ~1 rad
     K[1, m.idx_rates.start + 2] = 100.0
     lim = ActuatorLimits.symmetric(np.radians([10.0, 10.0, 10.0]))
-    tr = simulate(m, x0, 300.0, StateFeedback(K, eq.x, eq.u, limits=lim), dt_output=1.0)
+    # this saturated loop pitches through the 3-2-1 singularity (|Theta| = 90 deg) at t ~ 15 s: run it unchecked
+    tr = simulate(m, x0, 300.0, StateFeedback(K, eq.x, eq.u, limits=lim), dt_output=1.0, stop_when=None)
     assert tr.success
     assert np.max(np.abs(tr.u_commanded)) > np.radians(10.0)  # the limit is active
     assert np.all(np.abs(tr.u_applied) <= np.radians(10.0) + 1e-15)
@@ -126,5 +127,44 @@ def test_a_non_finite_initial_state_is_refused_before_anything_runs():
     m, eq = model_and_equilibrium(1, "aero")
     x0 = eq.x.copy()
     x0[1] = np.nan
-    with pytest.raises(ParameterError, match=r"`x0` must be finite; got NaN or inf at index 1 \(theta_1\)"):
+    with pytest.raises(ParameterError, match=r"finite.*theta_1"):
         simulate(m, x0, 10.0)
+
+
+def test_a_run_leaving_the_models_range_stops_there_with_the_quantity_named():
+    from tether_ocp.simulation import StopWhen
+
+    m, eq = model_and_equilibrium(1, "aero")
+    x0 = eq.x.copy()
+    x0[m.idx_rates.start + 1] = 0.9  # a pitch rate of 0.9 rad/s: Theta passes 85 deg within ~2 s
+    tr = simulate(m, x0, 10.0, dt_output=1.0, stop_when=StopWhen())
+    assert not tr.success and "Theta reached 85.0 deg" in tr.message and "|Theta| < 85 deg" in tr.message
+    assert 1.0 < tr.t[-1] < 3.0 and abs(np.degrees(tr.state("Theta")[-1]) - 85.0) < 0.1
+    assert tr.outputs["alpha"].shape == tr.t.shape
+    # the same start outside a tighter body-rate bound stops at t = 0; without the check it runs on
+    tr0 = simulate(m, x0, 10.0, stop_when=StopWhen(body_rate=0.1))
+    assert not tr0.success and tr0.t[-1] == 0.0 and "q reached 0.9 rad/s at t = 0.0 s" in tr0.message
+    assert simulate(m, x0, 1.0, stop_when=None).success
+
+
+def test_a_diverging_closed_loop_stops_early():
+    m, eq = model_and_equilibrium(1, "aero")
+    K = np.zeros((3, m.nx))
+    K[0, m.idx_rates.start + 1] = 100.0  # the huge rate gains of the saturation test, unlimited: the vehicle tumbles
+    K[1, m.idx_rates.start + 2] = 100.0
+    x0 = paper_perturbation(m, eq.x)
+    tr = simulate(m, x0, 2000.0, StateFeedback(K, eq.x, eq.u), dt_output=10.0)
+    assert not tr.success and tr.t[-1] < 100.0  # (here CVODES itself fails at t ~ 0.1 s: the unlimited loop is too stiff)
+
+
+def test_a_run_beyond_the_credible_aerodynamic_range_carries_a_warning():
+    from tether_ocp.simulation import CREDIBLE_AERO_ANGLE
+
+    m, eq = model_and_equilibrium(1, "aero")
+    quiet = simulate(m, eq.x, 20.0)
+    assert quiet.success and quiet.warnings == ()
+    u = np.array([np.radians(30.0), 0.0, 0.0])  # a 30 deg elevator, held
+    tr = simulate(m, eq.x, 20.0, u=u)
+    assert CREDIBLE_AERO_ANGLE == pytest.approx(np.radians(20.0))
+    assert any(w.startswith("delta_e reached 30 deg at t = 0 s") and "credible to about 20 deg" in w for w in tr.warnings)
+    assert tr.then(tr).warnings == tr.warnings + tr.warnings

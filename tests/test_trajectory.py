@@ -79,3 +79,12 @@ def test_feedback_laws_refuse_non_finite_data():
         StateFeedback(np.array([[np.nan, 0.0]]), np.zeros(2), np.zeros(1))
     with pytest.raises(ParameterError, match="`k_grid` must be finite"):
         TimeVaryingFeedback([0.0, 1.0], np.zeros((2, 1, 2)), np.array([[0.0], [np.inf]]), np.zeros(2), np.zeros(1))
+
+
+def test_warnings_are_a_tuple_of_strings():
+    tr = _traj()
+    assert tr.warnings == ()
+    w = Trajectory(t=[0.0, 1.0], x=np.zeros((2, 1)), u=np.zeros((2, 1)), state_names=("a",), input_names=("c",), warnings="odd")
+    assert w.warnings == ("odd",)
+    with pytest.raises(ParameterError, match="`warnings` must be a tuple of strings"):
+        Trajectory(t=[0.0, 1.0], x=np.zeros((2, 1)), u=np.zeros((2, 1)), state_names=("a",), input_names=("c",), warnings=(1,))

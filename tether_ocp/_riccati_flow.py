@@ -295,3 +295,34 @@ def _radau_trajectory(A, B, R, z_f, t0, t_f, dense):
         return xs, np.array(u)
 
     return trajectory
+
+
+def finite_grid_report(t, arrays: dict, A: np.ndarray, B: np.ndarray, t_f: float, ok: bool, msg: str) -> tuple[bool, str]:
+    """``(success, message)`` after checking that every grid array in `arrays` (name -> values along `t`) is finite.
+
+    A non-finite value turns `ok` False, with a message naming what overflowed, from which time (s)
+    backward, and the likely reason: an unstable mode the input cannot reach, whose part of ``S``
+    grows as ``e^{2 λ (t_f − t)}``.
+    """
+    if not ok:  # a failed integration already says so (grid values after the failure are NaN)
+        return ok, msg
+    bad, names = np.zeros(len(t), dtype=bool), []
+    for name, a in arrays.items():
+        row = ~np.isfinite(np.asarray(a, dtype=float).reshape(len(t), -1)).all(axis=1)
+        if row.any():
+            bad |= row
+            names.append(name)
+    if not names:
+        return ok, msg
+    t_bad = float(np.asarray(t)[np.flatnonzero(bad)[-1]])
+    lam = [complex(v) for v in np.linalg.eigvals(A) if v.real > 0
+           and np.linalg.svd(np.hstack([A - v * np.eye(len(A)), B]), compute_uv=False)[-1] <= 1e-9 * max(1.0, np.linalg.norm(A, 1))]
+    if lam:
+        lr = max(v.real for v in lam)
+        why = (f"likely reason: an unstable mode the input cannot reach (eigenvalue(s) {', '.join(f'{v.real:.4g}' if v.imag == 0 else f'{v:.4g}' for v in lam)} 1/s "
+               f"not controllable), whose cost-to-go grows as e^(2 λ (t_f - t)) = e^{2 * lr * (t_f - t_bad):.4g} here")
+    else:
+        why = ("likely reason: an unstable mode the input can barely reach, whose cost-to-go grows as e^(2 λ (t_f - t)); "
+               "shorten the horizon or make the mode controllable")
+    return False, (f"the Riccati solution overflowed: {', '.join(names)} not finite at t = {t_bad:g} s and earlier "
+                   f"(backward from t_f = {t_f:g} s); {why}.")

@@ -18,6 +18,14 @@ angle whose tangent is the vehicle's drag over the gravity-gradient tension, wit
 stretched by its gravity-gradient tension, ``T_j = 3 n^2 sum_{k<=j} m_k d_k`` (d_k the depth of m_k
 below P), and the body aligned with the local-vertical frame. Newton steps are least-squares
 (minimum-norm when the system is under-determined) with a backtracking line search on |f|.
+
+A converged root is accepted only when it is physical (else ``success = False``, ``status =
+"unphysical"`` and the reasons in ``message``): finite; every segment taut (eps_j > 0, a slack tether
+has no equilibrium of this kind); every segment stretched by at most :data:`MAX_STRAIN` = 10 % of its
+unstretched length (a real tether breaks long before; a larger stretch means the forces are wrong,
+e.g. an atmosphere far outside its range); and, with aerodynamics on, the vehicle's altitude inside
+the atmosphere model's ``altitude_range`` when it has one (0–1000 km for the US Standard Atmosphere
+1976).
 """
 
 from __future__ import annotations
@@ -32,6 +40,9 @@ from .model import TetherModel
 from .validation import as_float, as_int, check_choice
 
 __all__ = ["Equilibrium", "find_equilibrium", "initial_guess"]
+
+#: Largest strain eps_j / sigma_j (dimensionless) of a physical equilibrium (see the module docstring).
+MAX_STRAIN = 0.10
 
 
 @dataclass(frozen=True)
@@ -49,7 +60,8 @@ class Equilibrium:
     success : bool
         True when converged.
     status : str
-        ``"converged"``, ``"max_iterations"``, ``"line_search_failed"`` or ``"singular"``.
+        ``"converged"``, ``"max_iterations"``, ``"line_search_failed"``, ``"singular"`` or
+        ``"unphysical"`` (a root that is not physical, see the module docstring).
     message : str
         What happened, for people.
     iterations : int
@@ -93,6 +105,7 @@ def initial_guess(model: TetherModel) -> np.ndarray:
     ndarray (nx,)
         Tilted, stretched straight tether (rad, m), body aligned, velocities and rates zero.
     """
+    _check_model(model)
     p, n = model.params, model.n_segments
     nrate = p.orbit.mean_motion
     L = float(np.sum(model.sigma))
@@ -156,7 +169,7 @@ def find_equilibrium(
     -------
     Equilibrium
     """
-    held, u_start, x_start = _validated(model, held, controls, u, x0, tol, max_iter, continuation)
+    held, u_start, x_start = _validated(model, held, controls, u, x0, t, tol, max_iter, continuation)
     if held and continuation > 1:
         return _continuation(model, held, controls, u_start, x_start, t, tol, max_iter, continuation)
     npos = 3 * model.n_segments + 3
@@ -168,14 +181,21 @@ def find_equilibrium(
     return _result(model, problem, z_val, status, it, max_iter, held)
 
 
-def _validated(model, held, controls, u, x0, tol, max_iter, continuation):
-    """Checked arguments: (held as a dict, starting control, starting state with zero velocities and rates)."""
+def _check_model(model) -> None:
     if not isinstance(model, TetherModel):
         raise ParameterError(f"`model` must be a TetherModel from build_model(); got {type(model).__name__}.")
+
+
+def _validated(model, held, controls, u, x0, t, tol, max_iter, continuation):
+    """Checked arguments: (held as a dict, starting control, starting state with zero velocities and rates)."""
+    _check_model(model)
     check_choice("controls", controls, ("fixed", "free"))
+    as_float("t", t, unit="s")
     as_float("tol", tol, positive=True)
     as_int("max_iter", max_iter, minimum=1)
     npos = 3 * model.n_segments + 3
+    if held is not None and not isinstance(held, Mapping):
+        raise ParameterError(f"`held` must be a mapping of state name -> value; got {type(held).__name__}.")
     held = dict(held or {})
     pos_names = model.state_names[:npos]
     for name, value in held.items():
@@ -235,7 +255,7 @@ class _Problem:
     def eval(self, zv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(g(zv), dg/dz)."""
         xv, uv = self.unpack(zv)
-        r = self.model.rhs(xv, uv, self.t)[self.rows]
+        r = np.array(self.model.f_t(xv, uv, self.t)).ravel()[self.rows]  # rhs() without its checks: an iterate may be NaN
         A, B = self.jac(xv, uv, self.t)
         A, B = np.array(A)[self.rows][:, self.free_idx], np.array(B)[self.rows]
         return r, (np.hstack([A, B]) if self.free_controls else A)
@@ -269,7 +289,7 @@ def _solve(problem: _Problem, tol: float, max_iter: int) -> tuple[np.ndarray, st
         while lam > 1e-6:
             z_try = z_val + lam * step
             r_try, J_try = problem.eval(z_try)
-            n_try = float(np.max(np.abs(r_try))) if np.all(np.isfinite(r_try)) else np.inf
+            n_try = float(np.max(np.abs(r_try))) if np.all(np.isfinite(r_try)) and np.all(np.isfinite(z_try)) else np.inf
             if n_try < norm or n_try <= tol:
                 accepted = True
                 break
@@ -287,12 +307,38 @@ def _solve(problem: _Problem, tol: float, max_iter: int) -> tuple[np.ndarray, st
 def _result(model, problem, z_val, status, it, max_iter, held) -> Equilibrium:
     """The :class:`Equilibrium` of the final iterate, with its full residual and message."""
     x_out, u_out = problem.unpack(z_val)
-    full_res = float(np.max(np.abs(model.rhs(x_out, u_out, problem.t))))
+    full_res = float(np.max(np.abs(np.array(model.f_t(x_out, u_out, problem.t)))))
     msg = {
         "converged": f"converged in {it} Newton iterations, max |f| = {full_res:.3g}",
         "max_iterations": f"no convergence in {max_iter} iterations (max |f| = {full_res:.3g})",
         "line_search_failed": f"line search failed at iteration {it} (max |f| = {full_res:.3g}); the starting guess may be too far",
         "singular": f"non-finite Jacobian at iteration {it}",
     }[status]
+    if status == "converged":
+        reasons = _unphysical(model, x_out, u_out, problem.t)
+        if reasons:
+            status, msg = "unphysical", f"{msg}, but the root is unphysical: {'; '.join(reasons)}"
     return Equilibrium(x=x_out, u=np.asarray(u_out, dtype=float).copy(), residual=full_res, success=status == "converged",
                        status=status, message=msg, iterations=it, held=held)
+
+
+def _unphysical(model: TetherModel, x: np.ndarray, u: np.ndarray, t: float) -> list[str]:
+    """Why the root (x, u) is not a physical equilibrium (empty when it is), per the module docstring."""
+    if not (np.all(np.isfinite(x)) and np.all(np.isfinite(u))):
+        return ["the state or control is not finite"]
+    reasons = []
+    atm = model.params.atmosphere
+    span = getattr(atm, "altitude_range", None)
+    if model.params.aerodynamics and span is not None:
+        h = float(model.evaluate_outputs(x, u, t)["altitude"])
+        if not span[0] <= h <= span[1]:
+            reasons.append(f"the vehicle's altitude {h / 1e3:.3f} km is outside the range {span[0] / 1e3:g}-{span[1] / 1e3:g} km "
+                           f"of the atmosphere model ({atm.describe()})")
+    for j in range(1, model.n_segments + 1):
+        eps, sigma = float(x[model.idx_eps(j)]), float(model.sigma[j - 1])
+        if not eps > 0:
+            reasons.append(f"segment {j} is slack (eps_{j} = {eps:.6g} m <= 0)")
+        elif eps > MAX_STRAIN * sigma:
+            reasons.append(f"segment {j} is stretched by {eps / 1e3:.6g} km, {100 * eps / sigma:.3g} % of its length "
+                           f"{sigma / 1e3:.6g} km (more than {100 * MAX_STRAIN:g} %)")
+    return reasons

@@ -46,7 +46,7 @@ from typing import Literal, Union
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._riccati_flow import solve_riccati_flow
+from ._riccati_flow import finite_grid_report, solve_riccati_flow
 from .errors import ParameterError, ShapeError
 from .trajectory import Trajectory
 from .validation import (as_float, as_matrix, as_vector, check_choice, check_finite, check_square, check_symmetric_pd,
@@ -360,16 +360,11 @@ def finite_horizon_lq(
     RiB = np.linalg.solve(R, B.T)
     t_grid = (t_f - tau)[::-1]
     t_grid[0], t_grid[-1] = t0, t_f
+    K_grid, k_grid = np.einsum("mi,tij->tmj", RiB, S_grid), s_grid @ RiB.T
+    ok, msg = finite_grid_report(t_grid, dict(S=S_grid, s=s_grid, c=c_grid, K=K_grid, k=k_grid), A, B, t_f, ok, msg)
     return FiniteHorizonLQ(
-        t=readonly(t_grid),
-        S_grid=readonly(S_grid),
-        s_grid=readonly(s_grid),
-        c_grid=readonly(c_grid),
-        K_grid=readonly(np.einsum("mi,tij->tmj", RiB, S_grid)),
-        k_grid=readonly(s_grid @ RiB.T),
-        method=used,
-        success=ok,
-        message=msg,
+        t=readonly(t_grid), S_grid=readonly(S_grid), s_grid=readonly(s_grid), c_grid=readonly(c_grid),
+        K_grid=readonly(K_grid), k_grid=readonly(k_grid), method=used, success=ok, message=msg,
         A=readonly(A), B=readonly(B), Q=readonly(Q), R=readonly(R), S_f=readonly(S_f), z_f=readonly(z_f),
         t0=t0, t_f=t_f,
         z_r=z_ref,

@@ -28,7 +28,7 @@ from .equilibrium import Equilibrium
 from .errors import ParameterError
 from .model import TetherModel
 from .trajectory import Trajectory
-from .validation import as_vector
+from .validation import as_bool, as_float, as_state_space, as_vector
 
 __all__ = ["LinearSystem", "linearize", "Mode", "modal_analysis", "controllability", "Controllability",
            "normalization_scale", "simulate_linear"]
@@ -87,7 +87,12 @@ class LinearSystem:
     input_units: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
-        nx, nu = self.B.shape
+        A, B = as_state_space(self.A, self.B)
+        nx, nu = B.shape
+        object.__setattr__(self, "A", A)
+        object.__setattr__(self, "B", B)
+        object.__setattr__(self, "x_eq", as_vector("x_eq", self.x_eq, nx))
+        object.__setattr__(self, "u_eq", as_vector("u_eq", self.u_eq, nu))
         for name, seq, size in (("state_names", self.state_names, nx), ("input_names", self.input_names, nu),
                                 ("state_units", self.state_units, nx), ("input_units", self.input_units, nu)):
             if len(seq) != size and not (name.endswith("units") and len(seq) == 0):
@@ -121,7 +126,8 @@ class LinearSystem:
         return np.linalg.eigvals(self.A)
 
 
-def linearize(model: TetherModel, equilibrium: Equilibrium | np.ndarray, u_eq: np.ndarray | None = None, t: float = 0.0) -> LinearSystem:
+def linearize(model: TetherModel, equilibrium: Equilibrium | np.ndarray, u_eq: np.ndarray | None = None, t: float = 0.0,
+              *, allow_unconverged: bool = False) -> LinearSystem:
     """Exact A = df/dx and B = df/du at the equilibrium, by CasADi automatic differentiation.
 
     Parameters
@@ -129,11 +135,16 @@ def linearize(model: TetherModel, equilibrium: Equilibrium | np.ndarray, u_eq: n
     model : TetherModel
         The built model.
     equilibrium : Equilibrium or ndarray (nx,)
-        The operating point (an :class:`Equilibrium`, or a state (SI units) with `u_eq`).
+        The operating point (an :class:`Equilibrium`, or a state (SI units) with `u_eq`); it must
+        be finite. An :class:`Equilibrium` whose ``success`` is False is refused unless
+        `allow_unconverged`.
     u_eq : ndarray (nu,), optional
         Operating control when `equilibrium` is a bare state (zeros by default).
     t : float
         Time (s) for time-varying models.
+    allow_unconverged : bool
+        Accept a failed :class:`Equilibrium` (linearize at its last iterate, e.g. to study why it
+        failed).
 
     Returns
     -------
@@ -141,12 +152,24 @@ def linearize(model: TetherModel, equilibrium: Equilibrium | np.ndarray, u_eq: n
     """
     if not isinstance(model, TetherModel):
         raise ParameterError(f"`model` must be a TetherModel; got {type(model).__name__}.")
+    as_bool("allow_unconverged", allow_unconverged)
+    as_float("t", t, unit="s")
     if isinstance(equilibrium, Equilibrium):
+        if not equilibrium.success and not allow_unconverged:
+            raise ParameterError(
+                f"`equilibrium` did not succeed (status {equilibrium.status!r}: {equilibrium.message}); refusing to "
+                "linearize there (pass allow_unconverged=True to linearize at its last iterate anyway)."
+            )
+        if u_eq is not None:
+            raise ParameterError("`u_eq` is given with an Equilibrium, which carries its own control; pass one or the other.")
         x_eq, u0 = model.check_state(equilibrium.x), model.check_input(equilibrium.u)
     else:
         x_eq, u0 = model.check_state(equilibrium), model.check_input(u_eq)
     A, B = model.jacobians()(x_eq, u0, t)
-    return LinearSystem(A=np.array(A), B=np.array(B), x_eq=x_eq.copy(), u_eq=u0.copy(),
+    A, B = np.array(A), np.array(B)
+    if not (np.all(np.isfinite(A)) and np.all(np.isfinite(B))):
+        raise ParameterError("the Jacobians at the operating point are not finite (`equilibrium` is outside the model's domain).")
+    return LinearSystem(A=A, B=B, x_eq=x_eq.copy(), u_eq=u0.copy(),
                         state_names=model.state_names, input_names=model.input_names,
                         state_units=model.state_units, input_units=model.input_units)
 
@@ -182,6 +205,11 @@ class Mode:
         """-1/Re(lambda), s (negative for unstable modes, inf for Re = 0)."""
         re = self.eigenvalue.real
         return np.inf if re == 0 else -1.0 / re
+
+
+def _check_linear_system(lin) -> None:
+    if not isinstance(lin, LinearSystem):
+        raise ParameterError(f"`lin` must be a LinearSystem from linearize(); got {type(lin).__name__}.")
 
 
 def _groups(names: tuple[str, ...]) -> dict[str, list[int]]:
@@ -222,6 +250,7 @@ def modal_analysis(lin: LinearSystem) -> list[Mode]:
     -------
     list of Mode
     """
+    _check_linear_system(lin)
     T = lin.normalization
     A, _ = lin.normalized()
     lam, V = np.linalg.eig(A)
@@ -293,6 +322,8 @@ def controllability(lin: LinearSystem, weak_tol: float = 1e-6) -> Controllabilit
     -------
     Controllability
     """
+    _check_linear_system(lin)
+    as_float("weak_tol", weak_tol, positive=True, unit="dimensionless")
     A, B = lin.normalized()
     B = B / np.maximum(np.linalg.norm(B, axis=0), 1e-300)  # per-input scaling: measure is independent of input units
     nx = A.shape[0]
@@ -328,7 +359,8 @@ def simulate_linear(lin: LinearSystem, dx0: np.ndarray, t: np.ndarray, du: np.nd
         ``x`` the absolute states (n_t, nx), ``u = u_eq + du`` on every sample (n_t, nu), names and
         units from `lin`.
     """
-    t = np.asarray(t, dtype=float)
+    _check_linear_system(lin)
+    t = as_vector("t", t, complex_ok=False)
     dt = np.diff(t)
     if t.size < 2 or t[0] != 0.0 or np.any(np.abs(dt - dt[0]) > 1e-9 * max(1.0, abs(dt[0]))) or dt[0] <= 0:
         raise ParameterError("`t` must be a uniform increasing grid starting at 0.")

@@ -373,6 +373,8 @@ def _bounds_vector(name: str, a: ArrayLike, allow_inf: bool) -> np.ndarray:
     """A non-empty 1-D float array of positive bounds (``inf`` allowed when ``allow_inf``)."""
     if np.iscomplexobj(a):
         raise ParameterError(f"`{name}` must be a real 1-D array; got a complex array.")
+    if isinstance(a, (str, bytes)) or np.asarray(a).dtype.kind in "bUSO":  # "1" and True are not bounds
+        raise ParameterError(f"`{name}` must be a real 1-D array; got {a!r}.")
     try:
         v = np.array(a, dtype=float)
     except (TypeError, ValueError) as exc:

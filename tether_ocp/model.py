@@ -239,20 +239,17 @@ class TetherModel:
         return {k: (v if k == "positions" else v.ravel() if k in _VECTOR_OUTPUTS else v.item()) for k, v in out.items()}
 
     def check_state(self, x) -> np.ndarray:
-        """`x` as a float array of shape (nx,), or a ParameterError.
+        """`x` as a finite float array of shape (nx,), or a ParameterError naming the rule (and the state).
 
         Parameters
         ----------
         x : array_like
-            State (SI units, rad).
+            State (SI units, rad); a column (nx, 1) is accepted too.
         """
-        x = np.asarray(x, dtype=float).ravel()
-        if x.shape != (self.nx,):
-            raise ParameterError(f"`x` must have shape ({self.nx},) for n_segments={self.n_segments}; got {x.shape}.")
-        return x
+        return _finite_point("x", _as_point("x", x, self.nx, f"n_segments={self.n_segments}"), "state", self.state_names)
 
     def check_input(self, u) -> np.ndarray:
-        """`u` as a float array of shape (nu,) (zeros if None), or a ParameterError.
+        """`u` as a finite float array of shape (nu,) (zeros if None), or a ParameterError.
 
         Parameters
         ----------
@@ -261,10 +258,36 @@ class TetherModel:
         """
         if u is None:
             return np.zeros(self.nu)
-        u = np.asarray(u, dtype=float).ravel()
-        if u.shape != (self.nu,):
-            raise ParameterError(f"`u` must have shape ({self.nu},) for control={self.control!r}; got {u.shape}.")
-        return u
+        return _finite_point("u", _as_point("u", u, self.nu, f"control={self.control!r}"), "input", self.input_names)
+
+
+def _finite_point(name: str, v: np.ndarray, what: str, names: tuple[str, ...]) -> np.ndarray:
+    """`v` if it is finite, else a ParameterError naming the first non-finite entry."""
+    bad = np.flatnonzero(~np.isfinite(v))
+    if bad.size:
+        i = int(bad[0])
+        raise ParameterError(f"`{name}` must be finite; {what} `{names[i]}` (index {i}) is {float(v[i])!r}.")
+    return v
+
+
+def _as_point(name: str, v, size: int, context: str) -> np.ndarray:
+    """`v` flattened to a float array of shape (size,): strings, None, booleans and non-numbers refused."""
+    if v is None or isinstance(v, (str, bytes)):
+        raise ParameterError(f"`{name}` must be a real array of shape ({size},) for {context}; got {v!r}.")
+    if np.asarray(v).dtype == bool:
+        raise ParameterError(f"`{name}` must be a real array of shape ({size},) for {context}; got a boolean array.")
+    if np.iscomplexobj(v):
+        if np.any(np.imag(v) != 0):
+            raise ParameterError(f"`{name}` must be real; got a complex array with nonzero imaginary parts.")
+        v = np.real(v)
+    try:
+        arr = np.asarray(v, dtype=float).ravel()
+    except (TypeError, ValueError) as exc:
+        raise ParameterError(f"`{name}` must be a real array of shape ({size},) for {context}; got {type(v).__name__} "
+                             f"{v!r:.60}.") from exc
+    if arr.shape != (size,):
+        raise ParameterError(f"`{name}` must have shape ({size},) for {context}; got {arr.shape}.")
+    return arr
 
 
 def _names(n: int, control: str):
@@ -366,6 +389,11 @@ def _node_masses(params: SystemParams, n: int, mass_mode: str) -> tuple[np.ndarr
     node_length = np.array([0.5 * sigma[0]] + [0.5 * (sigma[j - 1] + sigma[j]) for j in range(1, n)])
     masses = lam * node_length
     masses[0] += params.vehicle.mass
+    if mass_mode == "none" and n > 1:
+        raise ParameterError(
+            f"`tether_mass`='none' leaves the inner nodes m_2..m_{n} without mass (n_segments={n}); the inner nodes "
+            "need mass: use tether_mass='lumped' (or 'auto'), or n_segments=1."
+        )
     if np.any(masses <= 0):
         raise ParameterError(
             f"`TetherParams.linear_density` must be > 0 when the tether mass is lumped (n={n}); got {teth.linear_density!r}."

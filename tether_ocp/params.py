@@ -18,6 +18,7 @@ from dataclasses import dataclass, field, fields, replace
 
 from .atmosphere import ExponentialAtmosphere, USStandardAtmosphere1976
 from .errors import ParameterError
+from .validation import as_bool, as_float
 
 __all__ = [
     "VehicleParams",
@@ -39,18 +40,13 @@ R_EARTH = 6378.137e3  # m, WGS-84 equatorial radius, used as a sphere for altitu
 OMEGA_EARTH = 7.2921e-5  # rad/s, Earth's rotation rate (7.292115e-5 rounded as in the issue)
 
 
-def _positive(obj, *names: str) -> None:
-    for name in names:
-        value = getattr(obj, name)
-        if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-            raise ParameterError(f"`{type(obj).__name__}.{name}` must be positive and finite; got {value!r}.")
-
-
-def _finite(obj) -> None:
+def _numbers(obj, units: dict[str, str], positive: tuple[str, ...] = (), nonnegative: tuple[str, ...] = ()) -> None:
+    """Every field of `obj` is a finite real number (not a bool, None or a string); `positive` ones > 0,
+    `nonnegative` ones >= 0. The stored values are left as given (so valid inputs compute as before)."""
+    cls = type(obj).__name__
     for f in fields(obj):
-        value = getattr(obj, f.name)
-        if isinstance(value, (int, float)) and not isinstance(value, bool) and not math.isfinite(value):
-            raise ParameterError(f"`{type(obj).__name__}.{f.name}` must be finite; got {value!r}.")
+        as_float(f"{cls}.{f.name}", getattr(obj, f.name), positive=f.name in positive,
+                 nonnegative=f.name in nonnegative, unit=units.get(f.name, ""))
 
 
 @dataclass(frozen=True)
@@ -80,7 +76,8 @@ class VehicleParams:
     b: float = 1.13
 
     def __post_init__(self) -> None:
-        _positive(self, "mass", "Ixx", "Iyy", "Izz", "S", "c", "b")
+        _numbers(self, {"mass": "kg", "Ixx": "kg m^2", "Iyy": "kg m^2", "Izz": "kg m^2", "S": "m^2", "c": "m", "b": "m"},
+                 positive=("mass", "Ixx", "Iyy", "Izz", "S", "c", "b"))
         I = (self.Ixx, self.Iyy, self.Izz)
         for k, name in enumerate(("Ixx", "Iyy", "Izz")):
             others = sum(I) - I[k]
@@ -146,7 +143,7 @@ class AeroCoefficients:
     Cn_delta_r: float = 1.0
 
     def __post_init__(self) -> None:
-        _finite(self)
+        _numbers(self, {})
         if self.CD < 0:
             raise ParameterError(f"`AeroCoefficients.CD` must be >= 0 (drag opposes the relative wind); got {self.CD!r}.")
 
@@ -174,11 +171,8 @@ class TetherParams:
     drag_coefficient: float = 2.2
 
     def __post_init__(self) -> None:
-        _positive(self, "length", "EA")
-        _finite(self)
-        for name in ("linear_density", "diameter", "drag_coefficient"):
-            if getattr(self, name) < 0:
-                raise ParameterError(f"`TetherParams.{name}` must be >= 0; got {getattr(self, name)!r}.")
+        _numbers(self, {"length": "m", "EA": "N", "linear_density": "kg/m", "diameter": "m", "drag_coefficient": "dimensionless"},
+                 positive=("length", "EA"), nonnegative=("linear_density", "diameter", "drag_coefficient"))
 
 
 @dataclass(frozen=True)
@@ -203,8 +197,8 @@ class OrbitParams:
     earth_rotation_rate: float = OMEGA_EARTH
 
     def __post_init__(self) -> None:
-        _positive(self, "radius", "mu", "earth_radius")
-        _finite(self)
+        _numbers(self, {"radius": "m", "inclination": "rad", "arg_latitude0": "rad", "mu": "m^3/s^2", "earth_radius": "m",
+                        "earth_rotation_rate": "rad/s"}, positive=("radius", "mu", "earth_radius"))
         if self.radius <= self.earth_radius:
             raise ParameterError(
                 f"`OrbitParams.radius` must exceed `earth_radius` ({self.earth_radius!r} m); got {self.radius!r} m."
@@ -258,8 +252,9 @@ class SystemParams:
                 f"got {type(self.atmosphere).__name__}."
             )
         for name in ("rotating_atmosphere", "aerodynamics"):
-            if not isinstance(getattr(self, name), bool):
-                raise ParameterError(f"`SystemParams.{name}` must be a bool; got {getattr(self, name)!r}.")
+            as_bool(f"SystemParams.{name}", getattr(self, name))
+        if not isinstance(self.name, str):
+            raise ParameterError(f"`SystemParams.name` must be a string; got {self.name!r} of type {type(self.name).__name__}.")
         if self.orbit.radius - self.tether.length * 1.5 <= self.orbit.earth_radius:
             raise ParameterError(
                 f"`SystemParams.tether.length` = {self.tether.length!r} m would reach the Earth from an orbit of "

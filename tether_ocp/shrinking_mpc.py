@@ -25,7 +25,8 @@ from numpy.typing import ArrayLike
 
 from .discretize import discretize_cost
 from .mpc import LinearMPC, MPCStep
-from .validation import as_float, as_matrix, as_vector
+from .errors import ParameterError
+from .validation import as_float, as_matrix, as_state_space, as_vector, check_bounds, check_symmetric_pd, check_symmetric_psd
 
 if TYPE_CHECKING:
     from .linearization import LinearSystem
@@ -113,8 +114,14 @@ class ShrinkingHorizonMPC:
     def __init__(self, lin: LinearSystem, Q: ArrayLike, R: ArrayLike, S_f: ArrayLike, z_f: ArrayLike, eq: Any,
                  t_f: float, dt: float, limits: Any, x_min: ArrayLike, *, q_regularization: float = 1e-9,
                  **accuracy: Any) -> None:
-        A = as_matrix("lin.A", lin.A)
-        n = A.shape[0]
+        if not (hasattr(lin, "A") and hasattr(lin, "B")):
+            raise ParameterError(f"`lin` must be a LinearSystem (with A and B); got {type(lin).__name__}.")
+        A, B = as_state_space(lin.A, lin.B, a_name="lin.A", b_name="lin.B")
+        n, m = B.shape
+        # every weight and bound checked now, with LinearMPC's rules, not at the first call
+        check_symmetric_psd("Q", as_matrix("Q", Q, (n, n)))
+        check_symmetric_pd("R", as_matrix("R", R, (m, m)))
+        check_symmetric_psd("S_f", as_matrix("S_f", S_f, (n, n)))
         self.sample_time = as_float("dt", dt, positive=True, unit="s")
         self.t_f = as_float("t_f", t_f, positive=True, unit="s")
         self.n_steps = max(1, int(round(self.t_f / self.sample_time)))
@@ -122,6 +129,8 @@ class ShrinkingHorizonMPC:
         u_min, u_max = _pair(limits, ("u_min", "u_max"))
         self.x_eq = as_vector("x_eq", x_eq, n)
         self.z_f = as_vector("z_f", z_f, n)
+        check_bounds("u_min", u_min, "u_max", u_max, m, inside=("u_eq", as_vector("u_eq", u_eq, m, broadcast=True)))
+        check_bounds("x_min", x_min, "x_max", None, n, inside=("x_eq", self.x_eq))
         reg = as_float("q_regularization", q_regularization, nonnegative=True)
         self.Qd, self.Rd, self.Nd = discretize_cost(A, lin.B, np.asarray(Q, dtype=float) + reg * np.eye(n), R, self.sample_time)
         self.args = dict(dt=self.sample_time, x_eq=self.x_eq, u_eq=u_eq, u_min=u_min, u_max=u_max, x_min=x_min,

@@ -24,6 +24,7 @@ tolerances from the states' scales) keep the error below 1e-6 of the excursion o
 from __future__ import annotations
 
 import time as _time
+from dataclasses import dataclass
 from typing import Callable
 
 import casadi as ca
@@ -35,10 +36,84 @@ from .model import _VECTOR_OUTPUTS, TetherModel
 from .trajectory import Trajectory
 from .validation import as_float, check_choice
 
-__all__ = ["simulate", "default_abstol"]
+__all__ = ["simulate", "default_abstol", "StopWhen", "CREDIBLE_AERO_ANGLE"]
 
 # Earlier homes of these names (tether_ocp.simulation.Trajectory etc.) keep working.
 _COMPAT = (ActuatorLimits, StateFeedback, TimeVaryingFeedback, Trajectory)
+
+#: |alpha|, |beta| and aerodynamic control deflections (rad) up to which the linear aerodynamics of Table 1
+#: (force and moment coefficients linear in the angles and deflections, Eq. 10) are credible: about 15-20 deg
+#: for a lifting body. A run beyond it finishes but carries a warning (``Trajectory.warnings``).
+CREDIBLE_AERO_ANGLE = float(np.radians(20.0))
+
+
+@dataclass(frozen=True)
+class StopWhen:
+    """The model's range: a run that leaves it stops there, with ``success`` False and a message.
+
+    The bounds are the model's coordinate singularities and a tumble, not its credibility (which
+    :data:`CREDIBLE_AERO_ANGLE` warns about). Each is checked continuously inside the integrator (see
+    :func:`simulate`); ``inf`` (or 0 for `min_length`) switches one off.
+
+    Attributes
+    ----------
+    pitch : float
+        Bound on |Theta| (rad); default 85 deg, short of the 3-2-1 Euler singularity at 90 deg.
+    tether_angle : float
+        Bound on every |phi_j| (rad); default 85 deg, short of the singularity of theta_j's kinematics
+        (cos phi_j = 0).
+    body_rate : float
+        Bound on |p|, |q| and |r| (rad/s); default 1 rad/s, about 1000 times the orbital rate: a tumble.
+    min_length : float
+        Lower bound on every segment's length over its unstretched length, (sigma_j + eps_j) / sigma_j
+        (dimensionless, in [0, 1)); default 0.1 (the kinematics are singular at zero length).
+    """
+
+    pitch: float = float(np.radians(85.0))
+    tether_angle: float = float(np.radians(85.0))
+    body_rate: float = 1.0
+    min_length: float = 0.1
+
+    def __post_init__(self) -> None:
+        for name, unit in (("pitch", "rad"), ("tether_angle", "rad"), ("body_rate", "rad/s")):
+            object.__setattr__(self, name, as_float(name, getattr(self, name), positive=True, allow_inf=True, unit=unit))
+        frac = as_float("min_length", self.min_length, nonnegative=True)
+        if not frac < 1:
+            raise ParameterError(f"`min_length` must be in [0, 1); got {frac!r}.")
+        object.__setattr__(self, "min_length", frac)
+
+    def checks(self, model: TetherModel) -> tuple[ca.Function, tuple[tuple[str, Callable, str], ...]]:
+        """``x -> ratios`` (each < 1 inside the range) and per ratio (name, display of x, the range in words).
+
+        Parameters
+        ----------
+        model : TetherModel
+            The model whose states and outputs are checked.
+
+        Returns
+        -------
+        (casadi.Function, tuple)
+        """
+        x, n, deg = model.x_sym, model.n_segments, np.degrees
+        ratios, what = [], []
+        i_th = model.idx_euler.start + 1
+        ratios.append(ca.fabs(x[i_th]) / self.pitch)
+        what.append(("Theta", lambda x: f"{deg(x[i_th]):.1f} deg", f"|Theta| < {deg(self.pitch):g} deg (3-2-1 Euler angles, singular at 90 deg)"))
+        for j in range(1, n + 1):
+            i_p, i_e, sig = model.idx_phi(j), model.idx_eps(j), float(model.sigma[j - 1])
+            ratios += [ca.fabs(x[i_p]) / self.tether_angle, -x[i_e] / sig / (1.0 - self.min_length)]
+            what += [(f"phi_{j}", lambda x, i=i_p: f"{deg(x[i]):.1f} deg", f"|phi_j| < {deg(self.tether_angle):g} deg (singular at 90 deg)"),
+                     (f"segment {j}'s length", lambda x, i=i_e, s=sig: f"{(s + x[i]) / s:.3f} of its unstretched length",
+                      f"> {self.min_length:g} of the unstretched length")]
+        for k, name in zip(range(model.idx_rates.start, model.idx_rates.stop), ("p", "q", "r")):
+            ratios.append(ca.fabs(x[k]) / self.body_rate)
+            what.append((name, lambda x, k=k: f"{x[k]:.3g} rad/s", f"|{name}| < {self.body_rate:g} rad/s (a tumble)"))
+        return ca.Function("range_ratios", [x], [ca.vertcat(*ratios)], ["x"], ["r"]), tuple(what)
+
+
+#: CVODES step budget per call after a failed run (the interval-by-interval retry and the bisection): near the
+#: range's edge the guard's NaN is a recoverable failure, and CVODES would creep towards the edge until its budget.
+_RETRY_STEPS = 20000
 
 
 def default_abstol(model: TetherModel) -> np.ndarray:
@@ -59,13 +134,14 @@ def default_abstol(model: TetherModel) -> np.ndarray:
     return tol
 
 
-def _integrator(model: TetherModel, rhs_x, p_sym, grid, rtol, max_step, method="adams"):
+def _integrator(model: TetherModel, rhs_x, p_sym, grid, rtol, max_step, method="adams", max_steps=500000):
     # Scale the state so that one scalar absolute tolerance fits every unit (CVODES takes a scalar).
     scale = default_abstol(model) / 1e-12
     z = ca.SX.sym("z", model.nx)
     ode = ca.substitute(rhs_x, model.x_sym, z * scale) / scale
     dae = {"x": z, "p": p_sym, "t": model.t_sym, "ode": ode}
-    opts = {"abstol": 1e-12, "reltol": rtol, "max_num_steps": 500000, "linear_multistep_method": method}
+    opts = {"abstol": 1e-12, "reltol": rtol, "max_num_steps": max_steps, "linear_multistep_method": method,
+            "show_eval_warnings": False}  # the range guard's NaN (simulate's Notes) is an expected failure
     if method == "adams":  # non-stiff: the tether's axial and transverse modes are lightly damped oscillations to resolve
         opts["nonlinear_solver_iteration"] = "functional"
     if max_step is not None:
@@ -87,6 +163,7 @@ def simulate(
     max_step: float | None = None,
     method: str = "auto",
     progress: Callable[[str], None] | None = None,
+    stop_when: StopWhen | None = None,
 ) -> Trajectory:
     """Integrate the nonlinear model from `x0` over [0, `t_final`].
 
@@ -122,20 +199,40 @@ def simulate(
         BDF for the embedded feedback laws, Adams otherwise.
     progress : callable(str), optional
         Receives a line of progress now and then for long sampled runs.
+    stop_when : StopWhen or None
+        The model's range (angles in rad, rates in rad/s); a run that leaves it stops there, e.g.
+        ``stop_when=StopWhen()`` (|Theta|, |phi_j| < 85 deg, body rates < 1 rad/s, segments longer
+        than 0.1 of their length). None (the default for now): no check, CVODES runs until it gives
+        up (up to 500 000 steps per call); the studies' committed results were made that way.
 
     Returns
     -------
     Trajectory
-        ``success`` False, with the part reached and a message, when CVODES fails, or when a sampled
-        controller raises or returns anything but a finite vector of ``nu`` inputs (the message
-        names the controller's type, the time and what it returned or raised). Nothing is raised
-        from inside the run: what was reached is kept.
+        ``success`` False, with the part reached and a message, when the run leaves `stop_when`'s
+        range (the message names the quantity, its value, the time and the range), when CVODES fails,
+        or when a sampled controller raises or returns anything but a finite vector of ``nu`` inputs
+        (the message names the controller's type, the time and what it returned or raised). Nothing
+        is raised from inside the run: what was reached is kept. ``warnings`` name alpha, beta or a
+        deflection beyond :data:`CREDIBLE_AERO_ANGLE` (the peak and its time).
 
     Raises
     ------
     ParameterError
         Bad arguments (checked before anything runs): a non-finite `x0`, a gain of the wrong
         shape, a bad grid, tolerance or method.
+
+    Notes
+    -----
+    The range check costs nothing measurable and leaves every run that stays inside bitwise as
+    before: the right-hand side given to CVODES is ``if_else(all ratios < 1, f, NaN)``, which equals
+    ``f`` inside the range, so the one-shot integration over the whole grid and its step sequence are
+    unchanged (measured: within the timing noise, about 1 %, on the two-orbit n = 1 and n = 5 runs of
+    ``bench/model.py`` and the station-keeping closed loops). Outside the range the NaN makes CVODES
+    fail within a few steps of the crossing, instead of after up to 500 000 steps of a tumble; the run
+    is then integrated again interval by interval up to the failing interval, and the crossing is
+    located by bisection (to 2^-14 of an output interval). This is solve_ivp's terminal event without
+    an event function, and unlike a check on the output grid it also catches a crossing between
+    samples. CasADi's integrator event support ("zero", experimental) was not used.
     """
     if not isinstance(model, TetherModel):
         raise ParameterError(f"`model` must be a TetherModel; got {type(model).__name__}.")
@@ -147,10 +244,12 @@ def simulate(
     if not 0 < as_float("rtol", rtol) < 1:
         raise ParameterError(f"`rtol` must be in (0, 1); got {rtol!r}.")
     method = check_choice("method", method, ("auto", "adams", "bdf"))
+    if stop_when is not None and not isinstance(stop_when, StopWhen):
+        raise ParameterError(f"`stop_when` must be a StopWhen or None; got {type(stop_when).__name__}.")
     if method == "auto":
         method = "bdf" if isinstance(controller, (StateFeedback, TimeVaryingFeedback)) else "adams"
     grid = _output_grid(t_final, t_eval, dt_output)
-    run = _Run(model, x0, grid, rtol, max_step, method, _time.perf_counter())
+    run = _Run(model, x0, grid, rtol, max_step, method, _time.perf_counter(), stop_when)
     if controller is None:
         return run.constant(model.check_input(u))
     if isinstance(controller, (StateFeedback, TimeVaryingFeedback)):
@@ -174,20 +273,46 @@ def _output_grid(t_final: float, t_eval, dt_output: float) -> np.ndarray:
 
 
 class _Run:
-    """One simulation: the model, the start, the output grid and the integrator settings."""
+    """One simulation: the model, the start, the output grid, the integrator settings and the range."""
 
-    def __init__(self, model, x0, grid, rtol, max_step, method, start):
+    def __init__(self, model, x0, grid, rtol, max_step, method, start, stop_when):
         self.model, self.x0, self.grid, self.rtol, self.max_step, self.method, self.start = model, x0, grid, rtol, max_step, method, start
+        self.ratios, self.what = stop_when.checks(model) if stop_when is not None else (None, ())
 
-    def integrator(self, rhs, p_sym, grid):
-        return _integrator(self.model, rhs, p_sym, grid, self.rtol, self.max_step, self.method)
+    def integrator(self, rhs, p_sym, grid, max_steps=500000):
+        return _integrator(self.model, rhs, p_sym, grid, self.rtol, self.max_step, self.method, max_steps)
+
+    def guarded(self, rhs):
+        """`rhs` with one row NaN outside the range, so that CVODES stops at the crossing. For BDF the row is one whose
+        Jacobian pattern holds every state the check reads: Newton's matrices, and so the steps, stay as without it."""
+        if self.ratios is None:
+            return rhs
+        x = self.model.x_sym
+        ratio, row = ca.mmax(self.ratios(x)), 0
+        if self.method == "bdf":
+            needs, pattern = ca.jacobian_sparsity(ratio, x).get_col(), ca.jacobian_sparsity(rhs, x)
+            rows, cols = np.array(pattern.row(), dtype=int), np.array(pattern.get_col(), dtype=int)
+            row = int(np.argmax(np.bincount(rows[np.isin(cols, needs)], minlength=rhs.numel())))
+        return ca.vertcat(rhs[:row], ca.if_else(ratio < 1, rhs[row], np.nan), rhs[row + 1:])
+
+    def outside(self, x, t: float) -> str:
+        """The message for a state at (or beyond) the edge of the range, or '' when it is well inside."""
+        if self.ratios is None:
+            return ""
+        r = np.array(self.ratios(x)).ravel()
+        k = int(np.argmax(r))
+        if not r[k] >= 1 - 1e-3:
+            return ""
+        name, show, rule = self.what[k]
+        return f"{name} reached {show(x)} at t = {t:.1f} s, leaving the model's range {rule}; the run stopped there"
 
     def constant(self, u_const: np.ndarray) -> Trajectory:
         m = self.model
-        F, scale = self.integrator(m.xdot_expr, m.u_sym, self.grid)
+        rhs = self.guarded(m.xdot_expr)
+        F, scale = self.integrator(rhs, m.u_sym, self.grid)
         res = _call(F, self.x0 / scale, u_const)
         if res is None:
-            return self.partial(m.xdot_expr, m.u_sym, u_const)
+            return self.partial(rhs, m.u_sym, u_const)
         xs = np.vstack([self.x0, (np.array(res["xf"]).T * scale)])
         U = np.tile(u_const, (self.grid.size, 1))
         return self.finish(self.grid, xs, U, U, "constant control")
@@ -199,29 +324,47 @@ class _Run:
         u_app = law.symbolic(m.x_sym, m.t_sym)
         if law.limits is not None:
             u_app = law.limits.clip_symbolic(u_app)
-        rhs = ca.substitute(m.xdot_expr, m.u_sym, u_app)
-        tv = isinstance(law, TimeVaryingFeedback)
-        F, scale = self.integrator(rhs, ca.SX.sym("p0", 0), self.grid)
+        rhs = self.guarded(ca.substitute(m.xdot_expr, m.u_sym, u_app))
+        tv, p0 = isinstance(law, TimeVaryingFeedback), ca.SX.sym("p0", 0)
+        F, scale = self.integrator(rhs, p0, self.grid)
         res = _call(F, self.x0 / scale, ca.DM.zeros(0))
         if res is None:
-            return self.partial(rhs, ca.SX.sym("p0", 0), np.zeros(0), law, time_varying=tv)
+            return self.partial(rhs, p0, np.zeros(0), law, time_varying=tv)
         xs = np.vstack([self.x0, (np.array(res["xf"]).T * scale)])
         Uc = np.array([law.commanded(xk, tk) for xk, tk in zip(xs, self.grid)])
         Ua = np.array([law(tk, xk) for xk, tk in zip(xs, self.grid)])
         return self.finish(self.grid, xs, Ua, Uc, "time-varying state feedback" if tv else "continuous state feedback")
 
-    def step_function(self, cache: dict, rhs, p_sym, h: float, time_varying: bool):
+    def step_function(self, cache: dict, rhs, p_sym, h: float, time_varying: bool, max_steps=500000):
         """The (cached) integrator over one step of length h, with the start time as a parameter."""
         if h not in cache:
             tau0 = ca.SX.sym("tau0")
             shifted = ca.substitute(rhs, self.model.t_sym, self.model.t_sym + tau0) if time_varying else rhs
-            cache[h] = self.integrator(shifted, ca.vertcat(p_sym, tau0), [0.0, h])
+            cache[h] = self.integrator(shifted, ca.vertcat(p_sym, tau0), [0.0, h], max_steps)
         return cache[h]
+
+    def reach(self, cache: dict, rhs, p_sym, p_val, x, t0: float, t1: float) -> tuple[float, np.ndarray]:
+        """How far from (t0, x) towards t1 the integration gets: bisection on a time-scaled integrator."""
+        if "scaled" not in cache:
+            tau0, h = ca.SX.sym("tau0"), ca.SX.sym("h")
+            scaled = h * ca.substitute(rhs, self.model.t_sym, tau0 + h * self.model.t_sym)
+            cache["scaled"] = self.integrator(scaled, ca.vertcat(p_sym, tau0, h), [0.0, 1.0], _RETRY_STEPS)
+        F, scale = cache["scaled"]
+        lo, hi = t0, t1
+        for _ in range(14):
+            mid = 0.5 * (lo + hi)
+            res = _call(F, x / scale, np.concatenate([p_val, [lo, mid - lo]]))
+            if res is None:
+                hi = mid
+            else:
+                lo, x = mid, np.array(res["xf"]).ravel() * scale
+        return lo, x
 
     def sampled(self, controller, sample: float, limits, progress) -> Trajectory:
         m, t_final = self.model, self.grid[-1]
         samples = np.arange(0.0, t_final, sample)
         grid = np.unique(np.concatenate([self.grid, samples, [t_final]]))
+        rhs = self.guarded(m.xdot_expr)
         cache, xs, Ua, Uc = {}, [self.x0], [], []
         x, k_sample, u_c = self.x0, 0, None
         for i in range(grid.size - 1):
@@ -229,17 +372,21 @@ class _Run:
             if k_sample < samples.size and abs(t0 - samples[k_sample]) <= 1e-9 * max(1.0, t_final):
                 u_c, broke = _ask(controller, float(t0), x.copy(), m.nu)
                 if broke:
-                    return self.stopped(grid[: i + 1], np.array(xs), Ua, Uc, broke)
+                    return self.stopped(list(grid[: i + 1]), xs, Ua, Uc, broke)
                 u_a = limits.clip(u_c) if limits is not None else u_c
                 k_sample += 1
                 if progress is not None and k_sample % 50 == 0:
                     progress(f"sample {k_sample} of {samples.size}, t = {t0:.0f} s, elapsed {_time.perf_counter() - self.start:.1f} s")
             Uc.append(u_c)
             Ua.append(u_a)
-            F, scale = self.step_function(cache, m.xdot_expr, m.u_sym, round(t1 - t0, 9), m.time_varying)
+            F, scale = self.step_function(cache, rhs, m.u_sym, round(t1 - t0, 9), m.time_varying)
             res = _call(F, x / scale, np.concatenate([u_a, [t0]]))
             if res is None:
-                return self.stopped(grid[: i + 1], np.array(xs), Ua[:-1], Uc[:-1], f"CVODES failed on [{t0:.1f}, {t1:.1f}] s")
+                t_stop, x_stop = self.reach(cache, rhs, m.u_sym, u_a, x, t0, t1)
+                why = self.outside(x_stop, t_stop) or f"CVODES failed at t = {t_stop:.1f} s (on [{t0:.1f}, {t1:.1f}] s)"
+                ts = list(grid[: i + 1]) + ([t_stop] if t_stop > t0 else [])
+                return self.stopped(ts, xs + ([x_stop] if t_stop > t0 else []), Ua if t_stop > t0 else Ua[:-1],
+                                    Uc if t_stop > t0 else Uc[:-1], why)
             x = np.array(res["xf"]).ravel() * scale
             xs.append(x)
         Uc.append(u_c)
@@ -247,33 +394,38 @@ class _Run:
         return self.finish(grid, np.array(xs), np.array(Ua), np.array(Uc), "sampled controller")
 
     def partial(self, rhs, p_sym, p_val, law=None, time_varying=False) -> Trajectory:
-        """After a failed one-shot integration: integrate interval by interval and return what was reached."""
-        grid, cache, xs, x = self.grid, {}, [self.x0], self.x0
+        """After a failed one-shot integration: integrate interval by interval, locate the stop, keep what was reached."""
+        grid, cache, ts, xs, x = self.grid, {}, [0.0], [self.x0], self.x0
+        tv, why = self.model.time_varying or time_varying, ""
         for i in range(grid.size - 1):
-            F, scale = self.step_function(cache, rhs, p_sym, round(grid[i + 1] - grid[i], 9), self.model.time_varying or time_varying)
+            F, scale = self.step_function(cache, rhs, p_sym, round(grid[i + 1] - grid[i], 9), tv, _RETRY_STEPS)
             res = _call(F, x / scale, np.concatenate([p_val, [grid[i]]]))
             if res is None:
+                t_stop, x_stop = self.reach(cache, rhs, p_sym, p_val, x, grid[i], grid[i + 1])
+                if t_stop > grid[i]:
+                    ts.append(t_stop)
+                    xs.append(x_stop)
+                why = self.outside(x_stop, t_stop) or f"CVODES failed at t = {t_stop:.1f} s"
                 break
             x = np.array(res["xf"]).ravel() * scale
+            ts.append(grid[i + 1])
             xs.append(x)
-        xs = np.array(xs)
-        n = xs.shape[0]
+        ts, xs = np.array(ts), np.array(xs)
         if law is not None:
-            Uc = np.array([law.commanded(xk, tk) for xk, tk in zip(xs, grid)])
-            Ua = np.array([law(tk, xk) for xk, tk in zip(xs, grid)])
+            Uc = np.array([law.commanded(xk, tk) for xk, tk in zip(xs, ts)])
+            Ua = np.array([law(tk, xk) for xk, tk in zip(xs, ts)])
         else:
-            Uc = Ua = np.tile(p_val, (n, 1))
-        t_fail = grid[min(n, grid.size - 1)]
-        return self.finish(grid[:n], xs, Ua, Uc, "partial", success=False,
-                           message=f"CVODES failed between t = {grid[n - 1]:.1f} s and {t_fail:.1f} s")
+            Uc = Ua = np.tile(p_val, (ts.size, 1))
+        return self.finish(ts, xs, Ua, Uc, "partial", success=False, message=why or "CVODES failed")
 
     def stopped(self, grid, xs, Ua, Uc, message) -> Trajectory:
         """A sampled run that stopped at ``grid[-1]``: the reached part, its inputs (the last repeated) and outputs."""
+        grid, xs = np.array(grid), np.atleast_2d(np.array(xs))
         if not Ua:  # stopped at the first sample: no input was applied
             nan = np.full((1, self.model.nu), np.nan)
-            return self.finish(grid[:1], np.atleast_2d(xs)[:1], nan, nan, "sampled controller", success=False, message=message)
+            return self.finish(grid[:1], xs[:1], nan, nan, "sampled controller", success=False, message=message)
         Ua, Uc = np.array(Ua + Ua[-1:]), np.array(Uc + Uc[-1:])
-        return self.finish(grid, np.atleast_2d(xs), Ua, Uc, "sampled controller", success=False, message=message)
+        return self.finish(grid, xs, Ua, Uc, "sampled controller", success=False, message=message)
 
     def finish(self, grid, xs, Ua, Uc, kind, success=True, message=None) -> Trajectory:
         m = self.model
@@ -290,7 +442,25 @@ class _Run:
                 outputs[name] = a.ravel()
         return Trajectory(t=grid, x=xs, u=Ua, u_commanded=Uc, outputs=outputs, state_names=m.state_names,
                           input_names=m.input_names, state_units=m.state_units, input_units=m.input_units, success=success,
-                          message=message or f"integrated ({kind})", wall_time=wall, info={"kind": kind})
+                          message=message or f"integrated ({kind})", wall_time=wall, info={"kind": kind},
+                          warnings=_credibility_warnings(m, grid, outputs, Ua))
+
+
+def _credibility_warnings(model: TetherModel, t, outputs: dict, U: np.ndarray) -> tuple[str, ...]:
+    """A warning for alpha, beta and each aerodynamic deflection whose peak exceeds CREDIBLE_AERO_ANGLE."""
+    if not model.params.aerodynamics:
+        return ()
+    series = [("alpha", outputs["alpha"]), ("beta", outputs["beta"])]
+    series += [(name, U[:, i]) for i, name in enumerate(model.input_names) if name.startswith("delta")]
+    out = []
+    for name, v in series:
+        a = np.abs(np.asarray(v, dtype=float))
+        if not np.any(a > CREDIBLE_AERO_ANGLE):
+            continue
+        k = int(np.nanargmax(a))
+        out.append(f"{name} reached {np.degrees(v[k]):.0f} deg at t = {t[k]:.0f} s; the linear aerodynamics of Table 1 "
+                   f"are credible to about {np.degrees(CREDIBLE_AERO_ANGLE):.0f} deg")
+    return tuple(out)
 
 
 def _ask(controller, t: float, x: np.ndarray, nu: int) -> tuple[np.ndarray | None, str]:

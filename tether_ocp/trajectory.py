@@ -51,6 +51,10 @@ class Trajectory:
         Seconds the producer took.
     info : dict
         Producer-specific extras (e.g. ``{"kind": "sampled controller"}``).
+    warnings : tuple of str
+        What the producer found doubtful in a run it finished (e.g. :func:`~tether_ocp.simulate`:
+        "alpha reached 63 deg at t = 812 s; the linear aerodynamics of Table 1 are credible to about
+        20 deg"); empty when nothing was.
     """
 
     t: np.ndarray
@@ -66,6 +70,7 @@ class Trajectory:
     message: str = ""
     wall_time: float = 0.0
     info: dict[str, Any] = field(default_factory=dict)
+    warnings: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         t = np.asarray(self.t, dtype=float).ravel()
@@ -81,7 +86,7 @@ class Trajectory:
         uc = u if self.u_commanded is None else np.asarray(self.u_commanded, dtype=float).reshape(u.shape)
         for name, val in (("t", t), ("x", x), ("u", u), ("u_commanded", uc), ("state_names", tuple(self.state_names)),
                           ("input_names", tuple(self.input_names)), ("state_units", tuple(self.state_units)),
-                          ("input_units", tuple(self.input_units))):
+                          ("input_units", tuple(self.input_units)), ("warnings", _strings("warnings", self.warnings))):
             object.__setattr__(self, name, val)
 
     # -- sizes and aliases -------------------------------------------------------------------------
@@ -131,7 +136,8 @@ class Trajectory:
 
         `other`'s time is shifted so that its first sample falls on this one's last (``other.t[0]``
         may be 0, as for a second :func:`~tether_ocp.simulate` run from ``self.x[-1]``), and that
-        first sample is dropped. Outputs present in both are joined; success is the conjunction.
+        first sample is dropped. Outputs present in both are joined; success is the conjunction; the
+        warnings are both's.
 
         Parameters
         ----------
@@ -152,9 +158,18 @@ class Trajectory:
         return replace(self, t=np.concatenate([self.t, other.t[1:] + shift]), x=np.vstack([self.x, other.x[1:]]),
                        u=np.vstack([self.u, other.u[1:]]), u_commanded=np.vstack([self.u_commanded, other.u_commanded[1:]]),
                        outputs=outputs, success=self.success and other.success, message=msg,
-                       wall_time=self.wall_time + other.wall_time, info={**self.info, "then": other.info})
+                       wall_time=self.wall_time + other.wall_time, info={**self.info, "then": other.info},
+                       warnings=self.warnings + other.warnings)
 
     def __repr__(self) -> str:
         span = f"{self.t[0]:g}..{self.t[-1]:g} s" if self.t.size else "empty"
         return (f"Trajectory(n_t={self.n_t}, t={span}, nx={self.nx}, nu={self.nu}, success={self.success}, "
                 f"message={self.message!r})")
+
+
+def _strings(name: str, v: Any) -> tuple[str, ...]:
+    """`v` as a tuple of strings (a single string is one warning, not its characters)."""
+    items = (v,) if isinstance(v, str) else tuple(v)
+    if not all(isinstance(w, str) for w in items):
+        raise ParameterError(f"`{name}` must be a tuple of strings; got {v!r}.")
+    return items

@@ -19,13 +19,13 @@ from dataclasses import replace
 import casadi as ca
 import numpy as np
 
-from ..errors import SolverError
+from ..errors import ParameterError, SolverError
 from ..linearization import LinearSystem
 from ..model import TetherModel
 from ..validation import as_matrix
 from .integrators import _interval, dynamics, replay
 from .spec import ConstraintReport, OCPResult, OCPSpec, check_spec
-from .transcription import _STRUCTURAL, Transcription, transcribe
+from .transcription import _STRUCTURAL, Transcription, bound_conflicts, transcribe
 
 __all__ = ["solve_ocp", "integrate_controls"]
 
@@ -197,6 +197,24 @@ def _diagnose(model, spec: OCPSpec, status: str, violations: dict, message: str)
     return message, {**violations, **{f"conflict:{name}": max(worst[0], 1.0) for name in culprits}}
 
 
+#: Ipopt statuses after which the solver's point says which constraint would not hold (the iteration limit
+#: included: the point is not converged, and its worst violation is what a user needs to see first)
+_INFEASIBLE = ("Infeasible_Problem_Detected", "Restoration_Failed", "Maximum_Iterations_Exceeded", "Maximum_CpuTime_Exceeded",
+               "Maximum_WallTime_Exceeded", "Search_Direction_Becomes_Too_Small")
+_NO_POINT = {"Invalid_Option": "Ipopt refused an option value when the solve started (see `spec.ipopt_options`)",
+             "Invalid_Number_Detected": "the model or a derivative returned NaN or inf at a trial point (no constraint is to blame)"}
+
+
+def _message(success: bool, status: str, violations: dict) -> str:
+    """The status; on an infeasibility status (any fatrop failure), the worst-violated constraint by name; else why."""
+    if success:
+        return status
+    if status in _INFEASIBLE or status.startswith("fatrop_return_flag"):
+        worst = _worst(violations)
+        return f"{status}; worst-violated constraint: {worst[1]} (violation {worst[0]:.3g})"
+    return f"{status}: {_NO_POINT.get(status, 'the solver stopped without a usable point')}"
+
+
 def _names(model) -> dict:
     units = isinstance(model, TetherModel)
     return dict(state_names=tuple(model.state_names), input_names=tuple(model.input_names),
@@ -231,6 +249,8 @@ def solve_ocp(model: TetherModel | LinearSystem, spec: OCPSpec, *, verbose: bool
     k_axial = model.params.tether.EA / np.asarray(model.sigma, float) if isinstance(model, TetherModel) else None
     t_build = time.perf_counter()
     tr = transcribe(f, nx, nu, xnames, spec, k_axial, dfdx)
+    if clash := bound_conflicts(tr, xnames):
+        raise ParameterError(f"`spec.constraints`: {clash}")
     solver = _make_solver(tr, opts, verbose)
     w0, xw, uw = _initial_guess(tr, spec, nx)
     build_time = time.perf_counter() - t_build
@@ -251,8 +271,7 @@ def solve_ocp(model: TetherModel | LinearSystem, spec: OCPSpec, *, verbose: bool
     gv[tr.row], lam[tr.row] = np.array(sol["g"]).ravel(), np.array(sol["lam_g"]).ravel()
     multipliers, reports, violations = _report(tr, wv, gv, lam, np.array(sol["lam_x"]).ravel()[tr.pos])
     success, status, iterations = _status(stats, opts)
-    worst = _worst(violations)
-    message = status if success else f"{status}; worst-violated constraint: {worst[1]} (violation {worst[0]:.3g})"
+    message = _message(success, status, violations)
     if not success and diagnose and spec.constraints and (status in ("Infeasible_Problem_Detected", "Restoration_Failed")
                                                           or status.startswith("fatrop_return_flag")):
         message, violations = _diagnose(model, spec, status, violations, message)

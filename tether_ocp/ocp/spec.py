@@ -15,7 +15,9 @@ import numpy as np
 
 from ..errors import ParameterError, SolverError
 from ..trajectory import Trajectory
-from ..validation import as_bool, as_float, as_int, as_matrix, as_vector, check_bounds, check_choice
+from ._solver_options import check_solver_options
+from ..validation import (as_bool, as_float, as_int, as_matrix, as_vector, check_bounds, check_choice, check_symmetric_pd,
+                          check_symmetric_psd)
 
 __all__ = ["ControlBounds", "TetherSlack", "TensionBounds", "TerminalTarget", "Constraint", "OCPOptions", "OCPSpec",
            "ConstraintReport", "OCPResult", "check_spec"]
@@ -170,6 +172,9 @@ class OCPOptions:
                 raise ParameterError("`spec.integrator` must be 'collocation' or 'exponential' with solver 'fatrop'; got 'rk4'.")
             if self.hessian != "exact":
                 raise ParameterError(f"`spec.hessian` must be 'exact' with solver 'fatrop'; got {self.hessian!r}.")
+        check_solver_options("ipopt", self.ipopt_options)  # a name or value the solver refuses: named now, not at solve time
+        if self.solver == "fatrop":
+            check_solver_options("fatrop", self.fatrop_options)
 
 
 _OPTION_NAMES = tuple(f.name for f in fields(OCPOptions))
@@ -281,8 +286,9 @@ def check_spec(spec: OCPSpec, nx: int, nu: int, state_names: Sequence[str], has_
     """
     for name, n in (("x0", nx), ("x_eq", nx), ("u_eq", nu), ("z_f", nx)):
         as_vector(f"spec.{name}", getattr(spec, name), n)
-    for name, shape in (("Q", (nx, nx)), ("R", (nu, nu)), ("S_f", (nx, nx))):
-        as_matrix(f"spec.{name}", getattr(spec, name), shape)
+    for name, shape, check in (("Q", (nx, nx), check_symmetric_psd), ("R", (nu, nu), check_symmetric_pd),
+                               ("S_f", (nx, nx), check_symmetric_psd)):  # the rules (and messages) of lqr
+        check(f"spec.{name}", as_matrix(f"spec.{name}", getattr(spec, name), shape, complex_ok=False))
     for name, size in (("state_scale", nx), ("control_scale", nu)):
         a = getattr(spec, name)
         if a is not None and not np.all(as_vector(f"spec.{name}", a, size) > 0):

@@ -252,3 +252,26 @@ def _user_constraints(spec, c_, rows: _Groups, bounds: _Bounds) -> None:
             idx = [c_["xnames"].index(s_) for s_ in c.states]
             rows.add(c.name, (c_["X"][idx, N] - ca.DM(xe[idx] + c_["z_f"][idx])) / ca.DM(Dx[idx]), 0.0, 0.0,
                      np.full(len(idx), spec.t_f), N)
+
+
+def bound_conflicts(tr: Transcription, xnames) -> str:
+    """'' if every variable bound and row range of `tr` is consistent (lower <= upper), else which named constraints clash.
+
+    Checked before solving, so that CasADi's "LBX[i] <= UBX[i]" never reaches the user: the message names
+    the constraints, the bounded variable (a state name, or "input j") and the time (s).
+    """
+    bad = np.flatnonzero(tr.bounds.lo > tr.bounds.hi)
+    if bad.size:
+        i = int(bad[0])
+        who = [(name, float(lo[k]), float(hi[k]), float(times[k])) for name, (idx, lo, hi, _, _, times) in tr.bounds.items.items()
+               for k in np.flatnonzero(idx == i)]
+        nx = len(xnames)
+        var = f"input {(i - tr.nX) % len(tr.ue)}" if tr.nX <= i < tr.nX + tr.nU else str(xnames[(i if i < tr.nX else i - tr.nX - tr.nU) % nx])
+        parts = ", ".join(f"`{n}` gives [{lo:.6g}, {hi:.6g}]" for n, lo, hi, _ in who)
+        return (f"the constraints {' and '.join(sorted({f'`{w[0]}`' for w in who}))} cannot all hold: on {var} at t = "
+                f"{who[0][3]:g} s {parts} (no value satisfies them all; {bad.size} such variable(s)).")
+    for name, (a, b, times) in tr.groups.items():
+        rows = np.flatnonzero(tr.lbg[a:b] > tr.ubg[a:b])
+        if rows.size:
+            return f"the constraint `{name}` cannot hold: its lower bound exceeds its upper bound at t = {float(times[rows[0]]):g} s."
+    return ""
