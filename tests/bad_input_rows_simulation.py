@@ -34,7 +34,7 @@ class _Bad:
 
 def _tumble():
     m, eq, _ = n1()
-    return simulate(m, _x0(m.idx_rates.start + 1, 0.9), 10.0, dt_output=1.0, stop_when=StopWhen())
+    return simulate(m, _x0(m.idx_rates.start + 1, 0.9), 10.0, dt_output=1.0, stop_when=StopWhen(body_rate=0.1))
 
 
 def _sf(K=None, **kw):
@@ -61,7 +61,7 @@ ROWS = [
     Row("simulate", "a controller returning None", lambda: _sim(_x0(), 10.0, _Bad("none")), None, r"_Bad returned None at t = 0 s"),
     Row("simulate", "a controller returning NaN", lambda: _sim(_x0(), 10.0, _Bad("nan")), None, r"returned \[nan, 0.0, 0.0\]"),
     Row("simulate", "a controller raising", lambda: _sim(_x0(), 10.0, _Bad("raise")), None, "raised RuntimeError: sensor lost"),
-    Row("simulate", "a run leaving the model's range", _tumble, None, r"Theta reached 85.0 deg at t = \d"),
+    Row("simulate", "a run leaving the model's range", _tumble, None, r"q reached 0.9 rad/s at t = 0.0 s"),
     Row("StateFeedback", "NaN in K", lambda: _sf(np.full((3, 12), np.nan)), ParameterError, "`K` must be finite"),
     Row("StateFeedback", "K of the wrong shape", lambda: _sf(np.zeros((3, 11))), ParameterError, r"`K` must have shape \(3, 12\)"),
     Row("StateFeedback", "limits for the wrong number of inputs", lambda: _sf(limits=ActuatorLimits([0.0], [1.0])), ParameterError, "`limits`"),
@@ -77,7 +77,8 @@ ROWS = [
                                                             "k_grid": np.zeros((2, 1))}), type("Eq", (), {"x": np.zeros(2), "u": np.zeros(1)})),
         ParameterError, "`K_grid` must be finite"),
     Row("TimeVaryingFeedback.tracking", "a gain that does not fit the plan",
-        lambda: TimeVaryingFeedback.tracking(_traj(), np.zeros((1, 3)), np.zeros(1), np.zeros(1)), ValueError, ""),
+        lambda: TimeVaryingFeedback.tracking(_traj(), np.zeros((1, 3)), np.zeros(1), np.zeros(1)), ParameterError,
+        r"`K` must have shape \(nu, nx\) = \(1, 1\)"),
     Row("ActuatorLimits", "NaN bound", lambda: ActuatorLimits([np.nan], [1.0]), ParameterError, "`u_min`"),
     Row("ActuatorLimits", "u_min > u_max", lambda: ActuatorLimits([1.0], [0.0]), ParameterError, "`u_min` must be <= `u_max`"),
     Row("ActuatorLimits", "shapes differ", lambda: ActuatorLimits([0.0, 0.0], [1.0]), ParameterError, "same shape"),

@@ -225,6 +225,9 @@ class TimeVaryingFeedback:
         """
         K = np.asarray(K, dtype=float)
         n_t = plan.t.size
+        if K.shape not in ((plan.nu, plan.nx), (n_t, plan.nu, plan.nx)):
+            raise ParameterError(f"`K` must have shape (nu, nx) = ({plan.nu}, {plan.nx}) or (n_t, nu, nx) = "
+                                 f"({n_t}, {plan.nu}, {plan.nx}) to fit the plan; got {K.shape}.")
         K_grid = np.repeat(K[None], n_t, axis=0) if K.ndim == 2 else K
         x_eq, u_eq = np.asarray(x_eq, dtype=float), np.asarray(u_eq, dtype=float)
         dx = plan.x - x_eq
