@@ -236,10 +236,7 @@ def simulate(
     """
     if not isinstance(model, TetherModel):
         raise ParameterError(f"`model` must be a TetherModel; got {type(model).__name__}.")
-    x0 = model.check_state(x0)
-    if not np.all(np.isfinite(x0)):
-        raise ParameterError(f"`x0` must be finite; got NaN or inf at index {int(np.flatnonzero(~np.isfinite(x0))[0])} "
-                             f"({model.state_names[int(np.flatnonzero(~np.isfinite(x0))[0])]}).")
+    x0 = model.check_state(x0)  # refuses NaN/inf, naming the state
     t_final = as_float("t_final", t_final, positive=True, unit="s")
     if not 0 < as_float("rtol", rtol) < 1:
         raise ParameterError(f"`rtol` must be in (0, 1); got {rtol!r}.")
