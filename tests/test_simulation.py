@@ -4,7 +4,9 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from tether_ocp import ActuatorLimits, ParameterError, StateFeedback, simulate
+from tether_ocp import ActuatorLimits, ParameterError, StateFeedback, linearize, lqr, simulate
+
+from tether_ocp.weights import TERMINAL_LIMITS, maneuver_weights
 
 from conftest import model_and_equilibrium, paper_perturbation
 
@@ -145,6 +147,27 @@ def test_a_run_leaving_the_models_range_stops_there_with_the_quantity_named():
     tr0 = simulate(m, x0, 10.0, stop_when=StopWhen(body_rate=0.1))
     assert not tr0.success and tr0.t[-1] == 0.0 and "q reached 0.9 rad/s at t = 0.0 s" in tr0.message
     assert simulate(m, x0, 1.0, stop_when=None).success
+
+
+def test_the_default_range_check_leaves_runs_inside_it_bitwise_unchanged_and_stops_a_tumble_at_once():
+    m, eq = model_and_equilibrium(1, "aero")
+    x0 = paper_perturbation(m, eq.x)
+    lin = linearize(m, eq)
+    K = lqr(lin.A, lin.B, *maneuver_weights(m, eq.x, TERMINAL_LIMITS)[:2]).K  # Bryson weights: the studies' LQR
+
+    class Hold:
+        sample_time = 10.0
+
+        def __call__(self, t, x):
+            return eq.u  # (a 10 s hold of the LQR is unstable; the sampled path is what is compared)
+
+    for law in (StateFeedback(K, eq.x, eq.u), Hold()):
+        checked, free = simulate(m, x0, 200.0, law, dt_output=5.0), simulate(m, x0, 200.0, law, dt_output=5.0, stop_when=None)
+        assert checked.success and np.array_equal(checked.x, free.x) and np.array_equal(checked.u_applied, free.u_applied)
+    held = np.array([np.radians(30.0), 0.0, 0.0])  # a 30 deg elevator held: Theta passes -85 deg at t = 3.7 s
+    tr = simulate(m, eq.x, 20.0, u=held)
+    assert not tr.success and "Theta reached -85.0 deg" in tr.message and 3.0 < tr.t[-1] < 4.5
+    assert simulate(m, eq.x, 20.0, u=held, stop_when=None).success  # unchecked, CVODES integrates through it
 
 
 def test_a_diverging_closed_loop_stops_early():

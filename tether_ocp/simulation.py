@@ -116,6 +116,15 @@ class StopWhen:
 _RETRY_STEPS = 20000
 
 
+#: Smallest CVODES step (s, or of the unit interval for the bisection's time-scaled integrator) when the range is
+#: checked: (first pass, after a failure). Without a floor CVODES treats the guard's NaN as recoverable and creeps
+#: towards the range's edge in steps down to 1e-17 s until its step budget is spent (measured on a 30 deg elevator
+#: held until Theta passes 85 deg at 3.7 s: 22 s; 1.8 s with the first-pass floor alone; 0.07-0.15 s with both, against
+#: 0.02 s unchecked). The first-pass floor leaves every run that stays inside the range bitwise unchanged (tested;
+#: 1e-12 already changed the last digits of an Adams run); the retries run only after a failure.
+_MIN_STEP = (1e-13, 1e-9)
+
+
 def default_abstol(model: TetherModel) -> np.ndarray:
     """Per-state absolute tolerances of CVODES.
 
@@ -134,7 +143,7 @@ def default_abstol(model: TetherModel) -> np.ndarray:
     return tol
 
 
-def _integrator(model: TetherModel, rhs_x, p_sym, grid, rtol, max_step, method="adams", max_steps=500000):
+def _integrator(model: TetherModel, rhs_x, p_sym, grid, rtol, max_step, method="adams", max_steps=500000, min_step=0.0):
     # Scale the state so that one scalar absolute tolerance fits every unit (CVODES takes a scalar).
     scale = default_abstol(model) / 1e-12
     z = ca.SX.sym("z", model.nx)
@@ -146,6 +155,9 @@ def _integrator(model: TetherModel, rhs_x, p_sym, grid, rtol, max_step, method="
         opts["nonlinear_solver_iteration"] = "functional"
     if max_step is not None:
         opts["max_step_size"] = float(max_step)
+    if min_step > 0:  # the range guard: a floor that stops CVODES creeping towards the range's edge (see _MIN_STEP);
+        opts["min_step_size"] = float(min_step)  # its failures at the edge are expected and reported in the message
+        opts["disable_internal_warnings"] = True
     return ca.integrator("sim", "cvodes", dae, float(grid[0]), list(map(float, grid[1:])), opts), scale
 
 
@@ -163,7 +175,7 @@ def simulate(
     max_step: float | None = None,
     method: str = "auto",
     progress: Callable[[str], None] | None = None,
-    stop_when: StopWhen | None = None,
+    stop_when: StopWhen | None = StopWhen(),
 ) -> Trajectory:
     """Integrate the nonlinear model from `x0` over [0, `t_final`].
 
@@ -200,10 +212,10 @@ def simulate(
     progress : callable(str), optional
         Receives a line of progress now and then for long sampled runs.
     stop_when : StopWhen or None
-        The model's range (angles in rad, rates in rad/s); a run that leaves it stops there, e.g.
-        ``stop_when=StopWhen()`` (|Theta|, |phi_j| < 85 deg, body rates < 1 rad/s, segments longer
-        than 0.1 of their length). None (the default for now): no check, CVODES runs until it gives
-        up (up to 500 000 steps per call); the studies' committed results were made that way.
+        The model's range (angles in rad, rates in rad/s); a run that leaves it stops there. Default
+        ``StopWhen()``: |Theta|, |phi_j| < 85 deg, body rates < 1 rad/s, segments longer than 0.1 of
+        their length. ``None`` switches the check off: CVODES then runs until it gives up (up to
+        500 000 steps per call), e.g. to integrate through a tumble on purpose.
 
     Returns
     -------
@@ -277,7 +289,8 @@ class _Run:
         self.ratios, self.what = stop_when.checks(model) if stop_when is not None else (None, ())
 
     def integrator(self, rhs, p_sym, grid, max_steps=500000):
-        return _integrator(self.model, rhs, p_sym, grid, self.rtol, self.max_step, self.method, max_steps)
+        floor = _MIN_STEP[max_steps == _RETRY_STEPS] if self.ratios is not None else 0.0
+        return _integrator(self.model, rhs, p_sym, grid, self.rtol, self.max_step, self.method, max_steps, floor)
 
     def guarded(self, rhs):
         """`rhs` with one row NaN outside the range, so that CVODES stops at the crossing. For BDF the row is one whose
