@@ -72,7 +72,9 @@ def test_jacobi_integral_conserved_without_aerodynamics(n):
     x0 = paper_perturbation(m, eq.x)
     x0[m.idx_eps(1)] += 50.0  # also excite the tether's axial mode
     x0[m.idx_euler.start + 1] += 0.05
-    tr = simulate(m, x0, m.params.orbit.period, rtol=1e-12, dt_output=50.0)
+    # without aerodynamics nothing damps the pitch: Theta passes the range check's 85 deg at ~1300 s; the integral
+    # is exact through it (the 3-2-1 singularity is at 90 deg), so the check is off here
+    tr = simulate(m, x0, m.params.orbit.period, rtol=1e-12, dt_output=50.0, stop_when=None)
     assert tr.success
     H = np.array([jacobi_integral(m, xk) for xk in tr.x])
     # the drift is measured against the energy that moves: the elastic + relative kinetic energy at t=0

@@ -13,7 +13,14 @@ summed over state groups: tether in-plane (theta, v1), out-of-plane (phi, v2), l
 (eps, v3), vehicle pitch (Theta, q) and vehicle lateral (Phi, Psi, p, r). For n > 1 the tether
 groups are split further by the number of sign changes of the mode shape along the tether: zero
 changes is the libration (or the fundamental longitudinal mode), k changes the k-th transverse
-(or longitudinal) harmonic.
+(or longitudinal) harmonic. :attr:`Mode.label` keeps these group labels (result files key on them);
+:attr:`Mode.name` tells the lateral roots apart by their largest participation: the roll-rate root
+("lateral roll subsidence"), the roll-angle root ("lateral roll drift") and the yaw pair ("lateral yaw
+oscillation"); a name that would repeat gets a number.
+
+python-control (an optional extra, ``pip install 'tether_ocp[control]'``, imported only by
+:meth:`LinearSystem.to_control` and :meth:`LinearSystem.from_control`) exchanges systems with this
+module as ``control.StateSpace`` objects in deviation coordinates.
 """
 
 from __future__ import annotations
@@ -75,6 +82,10 @@ class LinearSystem:
         Names of the states and inputs (those of the model).
     state_units, input_units : tuple of str
         Units of the states and inputs (those of the model; empty when unknown).
+    control : str
+        The model's control set (``"aero"`` or ``"thrust"``; empty when unknown).
+    preset : str
+        The name of the parameter set the model was built from (empty when unknown).
     """
 
     A: np.ndarray
@@ -85,6 +96,8 @@ class LinearSystem:
     input_names: tuple[str, ...]
     state_units: tuple[str, ...] = ()
     input_units: tuple[str, ...] = ()
+    control: str = ""
+    preset: str = ""
 
     def __post_init__(self) -> None:
         A, B = as_state_space(self.A, self.B)
@@ -100,7 +113,67 @@ class LinearSystem:
 
     def __repr__(self) -> str:
         nx, nu = self.B.shape
-        return f"LinearSystem(nx={nx}, nu={nu}, states={self.state_names[0]}..{self.state_names[-1]}, inputs={', '.join(self.input_names)})"
+        n = sum(1 for s in self.state_names if s.startswith("theta_"))
+        preset = self.preset if len(self.preset) <= 48 else self.preset[:45] + "..."
+        return (f"LinearSystem({f'n_segments={n}, ' if n else ''}{f'control={self.control!r}, ' if self.control else ''}"
+                f"nx={nx}, nu={nu}{f', preset={preset!r}' if preset else ''}, inputs={', '.join(self.input_names)[:60]})")
+
+    def to_control(self, outputs=None):
+        """This system as a python-control ``StateSpace`` in deviation coordinates (needs python-control).
+
+        ``d(dx)/dt = A dx + B du``, ``y = C dx + D du`` with ``dx = x - x_eq``, ``du = u - u_eq``;
+        ``C`` is the identity (or the rows of the states named in `outputs`) and ``D = 0``. The
+        states, inputs and outputs carry the model's names, so ``control.damp``, ``control.lqr``
+        and the interconnection functions work on it directly.
+
+        Parameters
+        ----------
+        outputs : sequence of str, optional
+            State names to output, in that order (dimensionless names); all states by default.
+
+        Returns
+        -------
+        control.StateSpace
+            Continuous time, SI units (those of ``state_units`` and ``input_units``).
+        """
+        ct = _python_control()
+        names = self.state_names if outputs is None else outputs
+        if isinstance(names, str) or not all(isinstance(n, str) for n in names) or not len(names) \
+                or len(set(names)) != len(names) or any(n not in self.state_names for n in names):
+            raise ParameterError(f"`outputs` must be distinct state names from {self.state_names}; got {outputs!r}.")
+        C = np.eye(self.A.shape[0])[[self.state_names.index(n) for n in names]]
+        return ct.ss(self.A, self.B, C, np.zeros((len(names), self.B.shape[1])), states=list(self.state_names),
+                     inputs=list(self.input_names), outputs=list(names), name=f"tether_ocp_{self.control or 'linear'}")
+
+    @classmethod
+    def from_control(cls, sys, x_eq=None, u_eq=None, *, state_units=(), input_units=()) -> "LinearSystem":
+        """A :class:`LinearSystem` from a continuous-time python-control ``StateSpace`` (its A, B and names).
+
+        The state equation is taken as the deviation model about (`x_eq`, `u_eq`); ``C`` and ``D``
+        are not kept (a :class:`LinearSystem` has no outputs).
+
+        Parameters
+        ----------
+        sys : control.StateSpace
+            Continuous time (``dt`` 0 or None); its ``state_labels`` and ``input_labels`` become the names.
+        x_eq, u_eq : array_like (nx,) and (nu,), optional
+            Operating state and input (SI units); zeros by default.
+        state_units, input_units : sequence of str
+            Units of the states and inputs (e.g. ``model.state_units``); unknown (empty) by default.
+
+        Returns
+        -------
+        LinearSystem
+        """
+        ct = _python_control()
+        if not isinstance(sys, ct.StateSpace):
+            raise ParameterError(f"`sys` must be a control.StateSpace (use control.ss(...) first); got {type(sys).__name__}.")
+        if sys.dt not in (0, None):
+            raise ParameterError(f"`sys` must be continuous-time (dt = 0); got dt = {sys.dt!r}.")
+        A, B = np.array(sys.A, dtype=float), np.array(sys.B, dtype=float)
+        return cls(A=A, B=B, x_eq=np.zeros(A.shape[0]) if x_eq is None else x_eq, u_eq=np.zeros(B.shape[1]) if u_eq is None else u_eq,
+                   state_names=tuple(sys.state_labels), input_names=tuple(sys.input_labels),
+                   state_units=tuple(state_units), input_units=tuple(input_units))
 
     @property
     def normalization(self) -> np.ndarray:
@@ -171,7 +244,18 @@ def linearize(model: TetherModel, equilibrium: Equilibrium | np.ndarray, u_eq: n
         raise ParameterError("the Jacobians at the operating point are not finite (`equilibrium` is outside the model's domain).")
     return LinearSystem(A=A, B=B, x_eq=x_eq.copy(), u_eq=u0.copy(),
                         state_names=model.state_names, input_names=model.input_names,
-                        state_units=model.state_units, input_units=model.input_units)
+                        state_units=model.state_units, input_units=model.input_units, control=model.control,
+                        preset=model.params.name)
+
+
+def _python_control():
+    """The python-control module, or an ImportError saying how to install it."""
+    try:
+        import control
+    except ImportError as exc:
+        raise ImportError("python-control is needed for LinearSystem.to_control/from_control: "
+                          "pip install 'tether_ocp[control]' (or pip install control).") from exc
+    return control
 
 
 @dataclass(frozen=True)
@@ -188,17 +272,36 @@ class Mode:
         Right eigenvector in SI units.
     participation : dict of str -> float
         Share of each state group in the mode (sums to 1).
+    name : str
+        A name unique within the list of :func:`modal_analysis`: the label, except that the lateral
+        roots are told apart (see the module docstring).
     """
 
     label: str
     eigenvalue: complex
     eigenvector: np.ndarray
     participation: dict[str, float]
+    name: str = ""
 
     @property
     def frequency(self) -> float:
-        """|Im(lambda)| (rad/s)."""
+        """Damped frequency |Im(lambda)| (rad/s)."""
         return abs(self.eigenvalue.imag)
+
+    @property
+    def natural_frequency(self) -> float:
+        """Natural frequency |lambda| (rad/s), as ``control.damp``'s ``wn``."""
+        return abs(self.eigenvalue)
+
+    @property
+    def damping_ratio(self) -> float:
+        """Damping ratio -Re(lambda)/|lambda| (dimensionless; < 0 if unstable, NaN at 0), as ``control.damp``."""
+        return -self.eigenvalue.real / abs(self.eigenvalue) if self.eigenvalue != 0 else float("nan")
+
+    @property
+    def period(self) -> float:
+        """Period 2 pi / |Im(lambda)| of the oscillation (s; inf for a real root)."""
+        return 2.0 * np.pi / self.frequency if self.frequency > 0 else np.inf
 
     @property
     def time_constant(self) -> float:
@@ -227,6 +330,17 @@ def _groups(names: tuple[str, ...]) -> dict[str, list[int]]:
         else:
             groups["lateral"].append(i)
     return groups
+
+
+def _lateral_name(lam: complex, share: dict[str, float]) -> str:
+    """Name of a lateral root from its participation by state: roll or yaw, angle or rate, oscillation or not."""
+    def get(*keys):
+        return sum(share.get(k, 0.0) for k in keys)
+    if lam.imag != 0:
+        return "lateral yaw oscillation" if get("Psi", "r") >= get("Phi", "p") else "lateral roll oscillation"
+    if get("Phi", "Psi") >= get("p", "r"):
+        return "lateral roll drift" if get("Phi") >= get("Psi") else "lateral heading drift"
+    return "lateral roll subsidence" if get("p") >= get("r") else "lateral yaw subsidence"
 
 
 def _sign_changes(values: np.ndarray) -> int:
@@ -278,7 +392,12 @@ def modal_analysis(lin: LinearSystem) -> list[Mode]:
                 label = "tether longitudinal" if changes == 0 else f"tether longitudinal {changes + 1}"
             elif changes > 0:
                 label = f"{group} transverse {changes}"
-        modes.append(Mode(label=label, eigenvalue=complex(lam[k]), eigenvector=V[:, k] / T, participation=share))
+        name = label
+        if group == "lateral":
+            name = _lateral_name(complex(lam[k]), {lin.state_names[i]: float(part[i, k]) for i in groups["lateral"]})
+        seen = sum(1 for md in modes if md.name == name or md.name.startswith(name + " #"))
+        name = f"{name} #{seen + 1}" if seen else name
+        modes.append(Mode(label=label, eigenvalue=complex(lam[k]), eigenvector=V[:, k] / T, participation=share, name=name))
     return modes
 
 

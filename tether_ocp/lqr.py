@@ -7,7 +7,10 @@ stabilizing solution of the continuous algebraic Riccati equation (CARE)
 
     AᵀS + SA - (SB + N) R⁻¹ (BᵀS + Nᵀ) + Q = 0,
 
-and ``E`` are the eigenvalues of ``A - BK``. :func:`lqr` validates every argument first (shapes,
+and ``E`` are the eigenvalues of ``A - BK``. There is no ½ in front of ``J`` (python-control's and
+scipy's convention): the optimal cost from ``x0`` is ``x0ᵀ S x0``; a ½ would halve ``J`` and leave
+``K`` and ``S`` unchanged. As in python-control, ``lqr(sys, Q, R[, N])`` takes ``A`` and ``B`` from a
+:class:`~tether_ocp.linearization.LinearSystem` (or a ``control.StateSpace``). :func:`lqr` validates every argument first (shapes,
 finiteness, definiteness, stabilizability, detectability; a failed rule raises with the argument,
 the rule, the value and, for a mode, its eigenvalue), then solves the CARE by the ordered real Schur
 form of the (symplectically balanced) Hamiltonian matrix and refines the result by Newton–Kleinman
@@ -23,7 +26,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Iterator, Literal
+from typing import Any, Iterator, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -83,18 +86,22 @@ class LQRResult:
 # ------------------------------------------------------------------------------------------------
 # public functions
 # ------------------------------------------------------------------------------------------------
-def lqr(A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike, N: ArrayLike | None = None) -> LQRResult:
+def lqr(A: ArrayLike | Any, B: ArrayLike | None = None, Q: ArrayLike | None = None, R: ArrayLike | None = None,
+        N: ArrayLike | None = None) -> LQRResult:
     """Infinite-horizon continuous-time linear-quadratic regulator.
 
-    Minimizes ``∫₀^∞ (xᵀQx + uᵀRu + 2xᵀNu) dt`` subject to ``ẋ = Ax + Bu``; the optimal law is
-    ``u = -K x``.
+    Minimizes ``∫₀^∞ (xᵀQx + uᵀRu + 2xᵀNu) dt`` (no ½) subject to ``ẋ = Ax + Bu``; the optimal
+    law is ``u = -K x``. Called as ``lqr(A, B, Q, R[, N])`` or, with a system, ``lqr(lin, Q, R[, N])``.
 
     Parameters
     ----------
-    A : array_like, shape (n, n)
-        State matrix (1/s).
+    A : array_like, shape (n, n), or LinearSystem
+        State matrix (1/s); or a system with attributes ``A`` and ``B`` (a
+        :class:`~tether_ocp.linearization.LinearSystem`, whose deviation coordinates the law then
+        uses: ``u = u_eq - K (x - x_eq)``, or a ``control.StateSpace``), and the weights follow it.
     B : array_like, shape (n, m)
-        Input matrix (SI units: state unit per second per input unit; ``m ≥ 1``).
+        Input matrix (SI units: state unit per second per input unit; ``m ≥ 1``); with a system
+        as `A`, the second argument is `Q`.
     Q : array_like, shape (n, n)
         State weight, symmetric positive semidefinite (SI units: cost rate per state unit squared).
     R : array_like, shape (m, m)
@@ -165,6 +172,7 @@ def lqr(A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike, N: ArrayLike | N
     >>> np.round(K, 6)
     array([[1.      , 1.732051]])
     """
+    A, B, Q, R, N = _arguments(A, B, Q, R, N)
     S, K, E, rel, steps, method = solve_care(_prepare(A, B, Q, R, N))  # _prepare: all validation, incl. PBH
     return LQRResult(K=K, S=S, E=E, riccati_residual=float(rel),
                      method=f"{method}+newton" if steps else method, newton_steps=steps)
@@ -275,6 +283,24 @@ def bryson(max_state: ArrayLike, max_control: ArrayLike) -> tuple[NDArray[np.flo
 # ------------------------------------------------------------------------------------------------
 # validation: one path, the rules of tether_ocp.validation
 # ------------------------------------------------------------------------------------------------
+def _arguments(A, B, Q, R, N) -> tuple:
+    """(A, B, Q, R, N) of ``lqr(A, B, Q, R[, N])`` or of ``lqr(sys, Q, R[, N])`` (weights by position or keyword)."""
+    if hasattr(A, "A") and hasattr(A, "B") and not isinstance(A, np.ndarray):
+        if B is None:  # lqr(sys, Q=..., R=...)
+            weights = (Q, R, N)
+        elif Q is None:  # lqr(sys, Q, R=...)
+            weights = (B, R, N)
+        elif R is not None and N is not None:
+            raise ParameterError("`lqr(sys, Q, R, N)` takes three weights after the system; got four.")
+        else:  # lqr(sys, Q, R[, N])
+            weights = (B, Q, R if R is not None else N)
+        A, B, (Q, R, N) = np.asarray(A.A), np.asarray(A.B), weights
+    for name, value in (("B", B), ("Q", Q), ("R", R)):
+        if value is None:
+            raise ParameterError(f"`{name}` is required: call lqr(A, B, Q, R[, N]) or lqr(lin, Q, R[, N]); got None.")
+    return A, B, Q, R, N
+
+
 def _prepare(A, B, Q, R, N) -> Problem:
     """Every validation rule of :func:`lqr`, in order, then the PBH tests; raises on the first failure."""
     A_ = check_square("A", _matrix("A", A))

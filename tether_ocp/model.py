@@ -22,12 +22,11 @@ The physics is composed from the named pieces of :mod:`tether_ocp.dynamics` (seg
 tension law, gravity and gravity gradient, aerodynamics, controls, translational and rotational
 dynamics); this module validates the options, assembles them and compiles the CasADi functions.
 
-Dynamics: each point mass obeys Newton's law in the local-vertical frame, a frame that rotates
-uniformly (rate n about y) about the Earth's centre, with exact inverse-square gravity, segment
-tensions, aerodynamic forces and controls. Summing these per-mass equations over masses 1..i gives
-the paper's Eq. 6, so the two are the same equations; the per-mass form costs O(n). The vehicle is a
-rigid body attached at its centre of mass; its body rates (p, q, r) are relative to the
-local-vertical frame (Eq. 8 with omega + Omega_p the inertial rate); its moments are aerodynamic
+Dynamics: each point mass obeys Newton's law in the local-vertical frame (rotating at rate n about
+y about the Earth's centre) with exact inverse-square gravity, segment tensions, aerodynamic forces
+and controls; summed over masses 1..i these are the paper's Eq. 6 (the per-mass form costs O(n)).
+The vehicle is a rigid body attached at its centre of mass; its body rates (p, q, r) are relative to
+the local-vertical frame (Eq. 8 with omega + Omega_p the inertial rate); its moments are aerodynamic
 (Eq. 11), gravity-gradient (3 mu / r^5 r x I r, with the matching second-order force so that the
 Jacobi integral is exact) and control (Eq. 13 or body torques).
 
@@ -37,6 +36,13 @@ With ``tether_mass="lumped"`` the tether's mass and cross-flow drag are lumped a
 (each gets half of each adjacent segment) and the half segment next to the vehicle is added to m_1's
 translational mass and drag; ``"none"`` is the paper's massless, drag-free tether. ``"auto"`` is
 ``"none"`` for n = 1 (the paper's case) and ``"lumped"`` for n > 1.
+
+Outputs (:data:`OUTPUT_NAMES`, SI units): ``positions`` (3, n) of m_1..m_n in the local-vertical
+frame, m (column j-1 is m_j); ``tensions`` (n,) segment tensions, N; ``altitude`` of the vehicle
+above the spherical Earth, m; ``density`` at the vehicle, kg/m^3; ``airspeed`` (relative wind), m/s;
+``dynamic_pressure``, Pa; ``alpha`` (angle of attack) and ``beta`` (sideslip), rad;
+``node_altitudes`` (n,) of m_1..m_n, m; ``aero_force`` (3,) aerodynamic plus aerodynamic-control
+force on the vehicle in the local-vertical frame, N.
 """
 
 from __future__ import annotations
@@ -56,7 +62,7 @@ from .validation import as_float, as_int, check_choice
 
 __all__ = ["build_model", "TetherModel", "OUTPUT_NAMES"]
 
-ControlKind = Literal["aero", "thrust"]
+ControlKind = Literal["aero", "reaction", "thrust"]
 TensionLaw = Literal["exact", "smooth"]
 TetherMass = Literal["auto", "none", "lumped"]
 
@@ -65,20 +71,10 @@ INPUTS = {
     "thrust": (("Tx", "N"), ("Ty", "N"), ("Tz", "N"), ("Tl", "N m"), ("Tm", "N m"), ("Tn", "N m")),
 }
 
-#: Outputs of :attr:`TetherModel.outputs`, each a function of (x, u, t).
-OUTPUT_NAMES = (
-    "positions",  # (3, n) position of m_1..m_n in the local-vertical frame, m (column j-1 is m_j)
-    "tensions",  # (n,) segment tensions, N
-    "altitude",  # vehicle altitude above the spherical Earth, m
-    "density",  # air density at the vehicle, kg/m^3
-    "airspeed",  # relative wind speed at the vehicle, m/s
-    "dynamic_pressure",  # Pa
-    "alpha",  # angle of attack, rad
-    "beta",  # sideslip angle, rad
-    "node_altitudes",  # (n,) altitude of m_1..m_n, m
-    "aero_force",  # (3,) aerodynamic + aerodynamic-control force on the vehicle, local-vertical frame, N
-)
-
+#: Outputs of :attr:`TetherModel.outputs`, each a function of (x, u, t); shapes and SI units in the
+#: module docstring and in :meth:`TetherModel.evaluate_outputs`.
+OUTPUT_NAMES = ("positions", "tensions", "altitude", "density", "airspeed", "dynamic_pressure", "alpha", "beta",
+                "node_altitudes", "aero_force")
 
 _VECTOR_OUTPUTS = ("tensions", "node_altitudes", "aero_force")
 
@@ -101,7 +97,7 @@ class TetherModel:
     n_segments : int
         Number of tether segments n (nx = 6 n + 6; nu = 3 or 6 are properties).
     control : "aero" or "thrust"
-        The control set.
+        The control set (``"thrust"`` is the stored name of the reaction set, whichever name built it).
     tension_law : "exact" or "smooth"
         The tension law used.
     tether_mass : "none" or "lumped"
@@ -118,6 +114,8 @@ class TetherModel:
         The symbols of the state, input and time (s).
     xdot_expr : casadi.SX
         The right-hand side as an expression of those symbols.
+    theta_kinematics : "consistent" or "paper_eq5"
+        The theta_dot kinematics used (see :func:`build_model`).
     """
 
     params: SystemParams
@@ -139,9 +137,10 @@ class TetherModel:
     u_sym: ca.SX
     t_sym: ca.SX
     xdot_expr: ca.SX
+    theta_kinematics: str = "consistent"
 
     def __repr__(self) -> str:
-        preset = self.params.name
+        preset = self.params.name if len(self.params.name) <= 48 else self.params.name[:45] + "..."
         return (f"TetherModel(n_segments={self.n_segments}, control={self.control!r}, nx={self.nx}, nu={self.nu}, "
                 f"tension_law={self.tension_law!r}, tether_mass={self.tether_mass!r}, time_varying={self.time_varying}"
                 + (f", params={preset!r}" if preset else "") + ")")
@@ -153,7 +152,7 @@ class TetherModel:
 
     @property
     def nu(self) -> int:
-        """Number of inputs (3 for "aero", 6 for "thrust")."""
+        """Number of inputs (3 for "aero", 6 for "reaction")."""
         return len(self.input_names)
 
     # -- index maps (0-based, into x) -------------------------------------------------------
@@ -222,7 +221,7 @@ class TetherModel:
         return np.array(self.f_t(x, u, t)).ravel()
 
     def evaluate_outputs(self, x, u=None, t: float = 0.0) -> dict[str, np.ndarray]:
-        """All outputs of :data:`OUTPUT_NAMES` at one point, as numpy arrays (positions shape (3, n)).
+        """All outputs of :data:`OUTPUT_NAMES` at one point, as numpy arrays and floats (SI units).
 
         Parameters
         ----------
@@ -232,11 +231,63 @@ class TetherModel:
             Input; zeros if None.
         t : float
             Time (s).
+
+        Returns
+        -------
+        dict
+            ``positions`` (3, n), m; ``tensions`` (n,), N; ``altitude``, m; ``density``, kg/m^3;
+            ``airspeed``, m/s; ``dynamic_pressure``, Pa; ``alpha``, ``beta``, rad; ``node_altitudes``
+            (n,), m; ``aero_force`` (3,), N (local-vertical frame). Details in the module docstring.
         """
         x, u = self.check_state(x), self.check_input(u)
         res = self.outputs(x=x, u=u, t=t)
         out = {k: np.array(v) for k, v in res.items()}
         return {k: (v if k == "positions" else v.ravel() if k in _VECTOR_OUTPUTS else v.item()) for k, v in out.items()}
+
+    def state(self, base=None, **quantities: float) -> np.ndarray:
+        """A full state (nx,) from named physical quantities, each added to its value in `base`.
+
+        A quantity is a state name (``phi_j``, ``theta_j``, ``Phi``, ``Theta``, ``Psi`` in rad;
+        ``eps_j`` in m; ``v1_j``, ``v2_j``, ``v3_j`` in m/s; ``p``, ``q``, ``r`` in rad/s) or a segment
+        rate ``theta_j_dot``, ``phi_j_dot`` (rad/s) or ``eps_j_dot`` (m/s). A rate is added to the
+        base's rate and sets the segment velocity through the kinematics of the module docstring at
+        the new angles and stretch: ``v1 = (sigma + eps) cos(phi) theta_dot``,
+        ``v2 = -(sigma + eps) phi_dot``, ``v3 = eps_dot``. Without `base` the values are absolute.
+
+        Parameters
+        ----------
+        base : array_like (nx,) or Equilibrium, optional
+            The state to start from (SI units, rad), e.g. ``find_equilibrium(model)``; zeros if None.
+        **quantities : float
+            The changes by name (SI units: rad, rad/s, m, m/s); the paper's impulses about the
+            equilibrium ``eq`` are ``model.state(eq, theta_1_dot=1e-4, phi_1_dot=1e-4, q=0.01, r=0.01)``.
+
+        Returns
+        -------
+        ndarray (nx,)
+            The state (SI units), checked by :meth:`check_state`.
+        """
+        xb = np.zeros(self.nx) if base is None else self.check_state(getattr(base, "x", base))
+        x, names, rates = xb.copy(), self.state_names, {}
+        for key, value in quantities.items():
+            head, _, j = key.removesuffix("_dot").rpartition("_")
+            if key.endswith("_dot") and head in ("phi", "theta", "eps") and f"{head}_{j}" in names:
+                k = {"theta": 1, "phi": 2, "eps": 3}[head]
+                if f"v{k}_{j}" in quantities:
+                    raise ParameterError(f"`{key}` and `v{k}_{j}` both set the same segment velocity; give one of them.")
+                rates[(int(j), k)] = as_float(key, value, unit="m/s" if k == 3 else "rad/s")
+            elif key in names:
+                x[names.index(key)] += as_float(key, value, unit=self.state_units[names.index(key)])
+            else:
+                raise ParameterError(f"`{key}` is not a quantity of this model (n_segments={self.n_segments}): give a "
+                                     f"state name ({', '.join(names[:3])}, ..., p, q, r) or phi_j_dot, theta_j_dot, eps_j_dot.")
+        def gain(z, j, k):  # v_kj = gain * (theta_j_dot, phi_j_dot, eps_j_dot)[k - 1] at the state z
+            length = self.sigma[j - 1] + z[self.idx_eps(j)]
+            ang = z[self.idx_theta(j) if self.theta_kinematics == "paper_eq5" else self.idx_phi(j)]
+            return 1.0 if k == 3 else -length if k == 2 else length * np.cos(ang)
+        for (j, k), value in rates.items():  # the base's rate kept, `value` added
+            x[self.idx_v(j, k)] = gain(x, j, k) * (xb[self.idx_v(j, k)] / gain(xb, j, k) + value)
+        return self.check_state(x)
 
     def check_state(self, x) -> np.ndarray:
         """`x` as a finite float array of shape (nx,), or a ParameterError naming the rule (and the state).
@@ -291,19 +342,11 @@ def _as_point(name: str, v, size: int, context: str) -> np.ndarray:
 
 
 def _names(n: int, control: str):
-    names, units = [], []
-    for j in range(1, n + 1):
-        names += [f"phi_{j}", f"theta_{j}", f"eps_{j}"]
-        units += ["rad", "rad", "m"]
-    names += ["Phi", "Theta", "Psi"]
-    units += ["rad"] * 3
-    for j in range(1, n + 1):
-        names += [f"v1_{j}", f"v2_{j}", f"v3_{j}"]
-        units += ["m/s"] * 3
-    names += ["p", "q", "r"]
-    units += ["rad/s"] * 3
-    inputs = INPUTS[control]
-    return tuple(names), tuple(units), tuple(a for a, _ in inputs), tuple(b for _, b in inputs)
+    segs = [(f"{a}_{j}", unit) for j in range(1, n + 1) for a, unit in (("phi", "rad"), ("theta", "rad"), ("eps", "m"))]
+    vels = [(f"v{k}_{j}", "m/s") for j in range(1, n + 1) for k in (1, 2, 3)]
+    states = segs + [("Phi", "rad"), ("Theta", "rad"), ("Psi", "rad")] + vels + [(w, "rad/s") for w in ("p", "q", "r")]
+    pairs = (states, INPUTS[control])
+    return tuple(tuple(item[i] for item in group) for group in pairs for i in (0, 1))
 
 
 def build_model(
@@ -324,8 +367,9 @@ def build_model(
         Physical data and environment switches (e.g. :func:`tether_ocp.paper_1994`).
     n_segments : int
         Number of tether segments n >= 1 (equal unstretched lengths).
-    control : {"aero", "thrust"}
-        ``"aero"``: u = (delta_e, delta_r, delta_a) (rad) (Eqs. 12–13); ``"thrust"``:
+    control : {"aero", "reaction"}
+        ``"aero"``: u = (delta_e, delta_r, delta_a) (rad) (Eqs. 12–13); ``"reaction"`` (also
+        spelled ``"thrust"``, the name stored in ``TetherModel.control`` and in result keys):
         u = (Tx, Ty, Tz) (N) and (Tl, Tm, Tn) (N m) in body axes.
     tension_law : {"exact", "smooth"}
         ``"exact"`` (default, the simulation's law): T = EA max(eps, 0) / sigma. ``"smooth"``:
@@ -346,7 +390,9 @@ def build_model(
     if not isinstance(params, SystemParams):
         raise ParameterError(f"`params` must be a SystemParams (e.g. paper_1994()); got {type(params).__name__}.")
     n = as_int("n_segments", n_segments, minimum=1)
-    check_choice("control", control, INPUTS)
+    if not isinstance(control, str) or control not in ("aero", "reaction", "thrust"):
+        raise ParameterError(f"`control` must be one of 'aero', 'thrust'; got {control!r} ('reaction' is the same set as 'thrust').")
+    control = "thrust" if control == "reaction" else control
     check_choice("tension_law", tension_law, ("exact", "smooth"))
     smooth_width = as_float("smooth_width", smooth_width, positive=True, unit="m")
     check_choice("tether_mass", tether_mass, ("auto", "none", "lumped"))
@@ -369,7 +415,7 @@ def build_model(
     return TetherModel(params=params, n_segments=n, control=control, tension_law=tension_law, tether_mass=mass_mode,
                        f=f, f_t=f_t, outputs=outputs, state_names=sn, state_units=su, input_names=iname,
                        input_units=iunit, masses=masses, sigma=sigma, time_varying=time_varying,
-                       x_sym=x, u_sym=u, t_sym=t, xdot_expr=xdot)
+                       x_sym=x, u_sym=u, t_sym=t, xdot_expr=xdot, theta_kinematics=theta_kinematics)
 
 
 class _Options(NamedTuple):

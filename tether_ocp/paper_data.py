@@ -97,7 +97,9 @@ def to_paper_units(lin) -> tuple[np.ndarray, np.ndarray]:
 def paper_perturbed_state(model, x_eq, scale: float = 1.0) -> np.ndarray:
     """`x_eq` with the paper's initial impulses (times `scale`) on segment 1 and the body rates.
 
-    theta_dot = v1 / (L cos phi) and phi_dot = -v2 / L give the segment velocities for the angular rates.
+    The same as ``model.state(x_eq, theta_1_dot=1e-4 * scale, phi_1_dot=1e-4 * scale,
+    q=0.01 * scale, r=0.01 * scale)`` (:meth:`tether_ocp.TetherModel.state`, which turns the angle
+    rates into segment velocities by the kinematics).
 
     Parameters
     ----------
@@ -106,16 +108,12 @@ def paper_perturbed_state(model, x_eq, scale: float = 1.0) -> np.ndarray:
     x_eq : array_like (nx,)
         Equilibrium state (SI units).
     scale : float
-        Multiplies the impulses (1 = the paper's).
+        Multiplies the impulses (dimensionless; 1 = the paper's).
 
     Returns
     -------
     ndarray (nx,)
     """
-    x0 = np.array(x_eq, dtype=float).copy()
-    L = model.sigma[0] + x0[model.idx_eps(1)]
-    x0[model.idx_v(1, 1)] = scale * L * np.cos(x0[model.idx_phi(1)]) * PAPER_IMPULSE["theta1_dot"]
-    x0[model.idx_v(1, 2)] = -scale * L * PAPER_IMPULSE["phi1_dot"]
-    x0[model.idx_rates.start + 1] = scale * PAPER_IMPULSE["q"]
-    x0[model.idx_rates.start + 2] = scale * PAPER_IMPULSE["r"]
-    return x0
+    imp = PAPER_IMPULSE
+    return model.state(x_eq, theta_1_dot=scale * imp["theta1_dot"], phi_1_dot=scale * imp["phi1_dot"],
+                       q=scale * imp["q"], r=scale * imp["r"])

@@ -2,8 +2,10 @@
 
 In: numbers in SI units (kg, m, s, N, rad). Out: frozen dataclasses that every later stage reads
 (:func:`tether_ocp.build_model` takes a :class:`SystemParams`). Variants come from
-``dataclasses.replace``; every construction re-runs the validation, whose errors name the field,
-the rule and the value (:class:`~tether_ocp.errors.ParameterError`). This module imports no CasADi.
+:meth:`SystemParams.replace` (``params.replace(vehicle__mass=500.0)``, nested fields joined by a
+double underscore) or ``dataclasses.replace``; every construction re-runs the validation, whose
+errors name the field, the rule and the value (:class:`~tether_ocp.errors.ParameterError`). This
+module imports no CasADi.
 
 Presets
 -------
@@ -260,6 +262,57 @@ class SystemParams:
                 f"`SystemParams.tether.length` = {self.tether.length!r} m would reach the Earth from an orbit of "
                 f"radius {self.orbit.radius!r} m."
             )
+
+    def replace(self, **changes) -> "SystemParams":
+        """A copy with some fields changed, nested ones named ``part__field``; validated like construction.
+
+        ``p.replace(vehicle__mass=500.0, tether__EA=2e4)`` is
+        ``dataclasses.replace(p, vehicle=replace(p.vehicle, mass=500.0), tether=replace(p.tether, EA=2e4))``.
+        A whole part may be given too (``aero=AeroCoefficients(...)``; nested changes then apply to
+        it). Unless ``name`` is given, the new set is named after the old one and the changes
+        (``"paper_1994 (Table 1) + vehicle.mass=500.0"``), so reports do not mistake it for the preset.
+
+        Parameters
+        ----------
+        **changes : Any
+            Field values by name, in the field's unit (SI: kg, m, s, N, rad), e.g.
+            ``vehicle__mass=500.0`` (kg) or ``orbit__inclination=0.41`` (rad).
+
+        Returns
+        -------
+        SystemParams
+
+        Raises
+        ------
+        ParameterError
+            A name is not a field (the message lists the fields), or a value breaks a rule.
+        """
+        return _replace(self, changes, "SystemParams")
+
+
+def _replace(obj, changes: dict, path: str):
+    """`obj` (a dataclass) with `changes` applied, ``a__b`` keys recursing into field ``a``."""
+    names = {f.name for f in fields(obj)}
+    top = {k: v for k, v in changes.items() if "__" not in k}
+    nested: dict[str, dict] = {}
+    for key, value in changes.items():
+        if "__" in key:
+            head, rest = key.split("__", 1)
+            nested.setdefault(head, {})[rest] = value
+    for key in [*top, *nested]:
+        if key not in names:
+            raise ParameterError(f"`{path}.{key}` is not a field; the fields of {type(obj).__name__} are "
+                                 f"{', '.join(sorted(names))}.")
+    if path == "SystemParams" and "name" not in top and changes:
+        top["name"] = " + ".join([obj.name, *(f"{k.replace('__', '.')}={v!r}" for k, v in changes.items())])
+    parts = {}
+    for head, sub in nested.items():
+        part = top.get(head, getattr(obj, head))
+        if not hasattr(part, "__dataclass_fields__"):
+            raise ParameterError(f"`{path}.{head}` has no fields to change (it is a {type(part).__name__}); got "
+                                 f"{', '.join(head + '__' + k for k in sub)}.")
+        parts[head] = _replace(part, sub, f"{path}.{head}")
+    return replace(obj, **{**top, **parts})
 
 
 def paper_1994() -> SystemParams:

@@ -1,7 +1,7 @@
 """Figures from results: time histories and eigenvalue maps. The only module importing matplotlib.
 
 In: numpy arrays already in the units to show (studies convert SI to the paper's units first) and
-labels. Out: matplotlib ``Figure`` objects (the Agg backend; no screen needed); :func:`png_bytes`
+labels. Out: matplotlib ``Figure`` objects; :func:`png_bytes`
 renders one to PNG bytes with deterministic metadata for :mod:`tether_ocp.studies` to write.
 """
 
@@ -12,12 +12,19 @@ from dataclasses import dataclass
 from typing import Sequence
 
 import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+__all__ = ["use_file_backend", "Curve", "Panel", "Axes", "time_histories", "xy_figure", "eigenvalue_map", "png_bytes", "bar_chart", "BarPanel", "bar_grid"]
 
-__all__ = ["Curve", "Panel", "Axes", "time_histories", "xy_figure", "eigenvalue_map", "png_bytes", "bar_chart", "BarPanel", "bar_grid"]
+def use_file_backend() -> None:
+    """Select matplotlib's Agg backend (figures to files, no screen), whatever ``MPLBACKEND`` says.
+
+    Importing this module chooses no backend (notebooks and interactive sessions keep theirs);
+    scripts that only write figures, such as the studies, call this before their first figure.
+    """
+    matplotlib.use("Agg")
+
 
 COLORS = ("C0", "C3", "C2", "C1", "C4", "C5", "C6", "C7")
 

@@ -116,12 +116,10 @@ class StopWhen:
 _RETRY_STEPS = 20000
 
 
-#: Smallest CVODES step (s, or of the unit interval for the bisection's time-scaled integrator) when the range is
-#: checked: (first pass, after a failure). Without a floor CVODES treats the guard's NaN as recoverable and creeps
-#: towards the range's edge in steps down to 1e-17 s until its step budget is spent (measured on a 30 deg elevator
-#: held until Theta passes 85 deg at 3.7 s: 22 s; 1.8 s with the first-pass floor alone; 0.07-0.15 s with both, against
-#: 0.02 s unchecked). The first-pass floor leaves every run that stays inside the range bitwise unchanged (tested;
-#: 1e-12 already changed the last digits of an Adams run); the retries run only after a failure.
+#: Smallest CVODES step (s; of the unit interval in the bisection) with the range checked: (first pass, after a failure).
+#: Without a floor CVODES treats the guard's NaN as recoverable and creeps to the edge in steps down to 1e-17 s until
+#: its budget is spent (a 30 deg elevator held until Theta passes 85 deg at 3.7 s: 22 s; 0.07-0.2 s with the floors,
+#: 0.02 s unchecked). The first-pass floor leaves runs inside the range bitwise unchanged (tested; 1e-12 did not).
 _MIN_STEP = (1e-13, 1e-9)
 
 

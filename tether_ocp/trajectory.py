@@ -6,11 +6,20 @@ units. Out: a frozen :class:`Trajectory` with lookup by name (:meth:`Trajectory.
 it. :func:`tether_ocp.simulate`, the OCP (:attr:`tether_ocp.ocp.OCPResult.trajectory`) and the
 linear simulators (:func:`tether_ocp.simulate_linear`,
 :meth:`tether_ocp.FiniteHorizonLQ.simulate_linear`) all return one. This module imports no CasADi.
+
+Export: :meth:`Trajectory.to_npz` / :meth:`Trajectory.from_npz` (everything, bit-exact; ``info`` as
+JSON), :meth:`Trajectory.to_csv` / :meth:`Trajectory.from_csv` (t, states and applied inputs with a
+header of names and units, 17 significant digits) and :meth:`Trajectory.to_dataframe` (pandas, when
+installed; not a dependency). These write only the file they are given.
 """
 
 from __future__ import annotations
 
+import json
+import os
+import re
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -161,10 +170,156 @@ class Trajectory:
                        wall_time=self.wall_time + other.wall_time, info={**self.info, "then": other.info},
                        warnings=self.warnings + other.warnings)
 
+    # -- export ------------------------------------------------------------------------------------
+    def to_npz(self, path) -> Path:
+        """Write everything to a NumPy ``.npz`` archive at `path` (exactly that name); :meth:`from_npz` reads it back.
+
+        Arrays, names, units, outputs and warnings round-trip bit for bit; ``info`` is stored as JSON
+        (numpy values become lists, anything else JSON cannot hold its ``repr``).
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            The file to write (its folder must exist; dimensionless path).
+
+        Returns
+        -------
+        Path
+        """
+        path = _path(path)
+        meta = {"format": _FORMAT, "success": bool(self.success), "message": self.message, "wall_time": float(self.wall_time),
+                "info": self.info}
+        arrays = {"t": self.t, "x": self.x, "u": self.u, "u_commanded": self.u_commanded,
+                  **{k: np.array(getattr(self, k), dtype=str) for k in _NAME_FIELDS},
+                  **{f"outputs/{k}": np.asarray(v) for k, v in self.outputs.items()},
+                  "meta": np.array(json.dumps(meta, default=_jsonable))}
+        with open(path, "wb") as fh:
+            np.savez(fh, **arrays)
+        return path
+
+    @classmethod
+    def from_npz(cls, path) -> "Trajectory":
+        """Read a file written by :meth:`to_npz`.
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            The ``.npz`` file (dimensionless path).
+
+        Returns
+        -------
+        Trajectory
+        """
+        with np.load(_path(path), allow_pickle=False) as data:
+            if "meta" not in data.files or json.loads(str(data["meta"])).get("format") != _FORMAT:
+                raise ParameterError(f"`path` must be a file written by Trajectory.to_npz; {str(path)!r} is not.")
+            meta = json.loads(str(data["meta"]))
+            names = {k: tuple(str(v) for v in data[k]) for k in _NAME_FIELDS}
+            outputs = {k.removeprefix("outputs/"): data[k] for k in data.files if k.startswith("outputs/")}
+            return cls(t=data["t"], x=data["x"], u=data["u"], u_commanded=data["u_commanded"], outputs=outputs,
+                       success=meta["success"], message=meta["message"], wall_time=meta["wall_time"], info=meta["info"], **names)
+
+    def to_csv(self, path) -> Path:
+        """Write t, the states and the applied inputs as CSV, one row per sample (outputs are not written).
+
+        Line 1 is a comment (``# tether_ocp Trajectory: ...``: the column counts, success, message);
+        line 2 the header ``t [s],phi_1 [rad],...`` (name and unit); then the values with 17
+        significant digits, so they read back exactly. Read it with :meth:`from_csv`,
+        ``numpy.loadtxt(path, delimiter=",", skiprows=2)`` or ``pandas.read_csv(path, comment="#")``.
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            The file to write (its folder must exist; dimensionless path).
+
+        Returns
+        -------
+        Path
+        """
+        path = _path(path)
+        header = ",".join(["t [s]", *_labels(self.state_names, self.state_units), *_labels(self.input_names, self.input_units)])
+        message = " ".join(self.message.split())
+        comment = f"# tether_ocp Trajectory: 1 time; {self.nx} states; {self.nu} inputs; success={self.success}; message={message}"
+        with open(path, "w", newline="", encoding="utf-8") as fh:
+            np.savetxt(fh, np.column_stack([self.t, self.x, self.u]), fmt="%.17g", delimiter=",", header=f"{comment}\n{header}",
+                       comments="")
+        return path
+
+    @classmethod
+    def from_csv(cls, path) -> "Trajectory":
+        """Read a file written by :meth:`to_csv` (t, states, applied inputs, names, units, success, message).
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            The ``.csv`` file (dimensionless path).
+
+        Returns
+        -------
+        Trajectory
+        """
+        path = _path(path)
+        try:
+            with open(path, newline="", encoding="utf-8") as fh:
+                comment, header = fh.readline().rstrip("\r\n"), fh.readline().rstrip("\r\n")
+        except UnicodeDecodeError:
+            comment = header = ""
+        m = re.match(r"# tether_ocp Trajectory: 1 time; (\d+) states; (\d+) inputs; success=(True|False); message=(.*)$", comment)
+        if m is None:
+            raise ParameterError(f"`path` must be a file written by Trajectory.to_csv; {str(path)!r} is not.")
+        nx, nu = int(m.group(1)), int(m.group(2))
+        cols = [re.fullmatch(r"(.*?)(?: \[(.*)\])?", c).groups() for c in header.split(",")]
+        data = np.loadtxt(path, delimiter=",", skiprows=2, ndmin=2).reshape(-1, 1 + nx + nu)
+        names, units = [c[0] for c in cols[1:]], [c[1] or "" for c in cols[1:]]
+        su, iu = tuple(units[:nx]), tuple(units[nx:])
+        return cls(t=data[:, 0], x=data[:, 1:1 + nx], u=data[:, 1 + nx:], state_names=tuple(names[:nx]), input_names=tuple(names[nx:]),
+                   state_units=su if any(su) else (), input_units=iu if any(iu) else (), success=m.group(3) == "True",
+                   message=m.group(4))
+
+    def to_dataframe(self):
+        """t, the states and the applied inputs as a pandas ``DataFrame`` (needs pandas, not a dependency).
+
+        Returns
+        -------
+        pandas.DataFrame
+            Index ``t`` (s), one column per state and input (SI units); ``df.attrs["units"]`` maps each
+            column (and ``"t"``) to its unit.
+        """
+        try:
+            import pandas as pd
+        except ImportError as exc:
+            raise ImportError("Trajectory.to_dataframe needs pandas, which tether_ocp does not install: pip install pandas "
+                              "(or use to_csv / to_npz).") from exc
+        columns = [*self.state_names, *self.input_names]
+        df = pd.DataFrame(np.column_stack([self.x, self.u]), index=pd.Index(self.t, name="t"), columns=columns)
+        df.attrs["units"] = {"t": "s", **{n: self.unit(n) for n in columns}}
+        return df
+
     def __repr__(self) -> str:
         span = f"{self.t[0]:g}..{self.t[-1]:g} s" if self.t.size else "empty"
         return (f"Trajectory(n_t={self.n_t}, t={span}, nx={self.nx}, nu={self.nu}, success={self.success}, "
                 f"message={self.message!r})")
+
+
+_FORMAT = "tether_ocp.Trajectory/1"
+_NAME_FIELDS = ("state_names", "input_names", "state_units", "input_units", "warnings")
+
+
+def _path(path) -> Path:
+    """`path` as a Path, or a ParameterError for anything that is not a str or os.PathLike."""
+    if not isinstance(path, (str, os.PathLike)) or not str(path):
+        raise ParameterError(f"`path` must be a non-empty str or os.PathLike; got {path!r}.")
+    return Path(path)
+
+
+def _labels(names: tuple[str, ...], units: tuple[str, ...]) -> list[str]:
+    """CSV column labels ``name [unit]`` (the bare name when the units are unknown)."""
+    return [f"{n} [{units[i]}]" if units else n for i, n in enumerate(names)]
+
+
+def _jsonable(v: Any) -> Any:
+    """JSON fallback for ``info``: numpy values as Python lists and numbers, anything else as its repr."""
+    return v.tolist() if isinstance(v, (np.ndarray, np.generic)) else repr(v)
 
 
 def _strings(name: str, v: Any) -> tuple[str, ...]:
