@@ -20,7 +20,7 @@ test-all: $(STAMP)
 	$(PY) -m pytest -q
 
 reproduce: $(STAMP)
-	for p in problems/*.py; do echo "== $$p"; $(PY) $$p || exit 1; done
+	for p in problems/*.py; do echo "== $$p"; $(PY) $$p --backend processes || exit 1; done
 
 bench: $(STAMP)
 	for b in bench/*.py; do echo "== $$b"; $(PY) $$b || exit 1; done

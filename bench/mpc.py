@@ -19,8 +19,20 @@ A last, harder run (LQR demand 2x) drives ε to its bound, to show what an activ
 Targets (from the project brief): median <= 1 ms at horizon 20 and <= 3 ms at 100; 95th percentile
 <= 3x median; >= 20x faster than Ipopt per step; at a tolerance meeting the 1 % accuracy.
 
+Second part, the pre-stabilised MPC (:class:`tether_ocp.prestabilised_mpc.PrestabilisedMPC`, issue 12):
+the six aero cases of the constraint-ablation study (maneuver_1, maneuver_2, fast_2deg at +-10 and
++-20 deg) flown on the *nonlinear* model, u = u_eq - K (x - x_eq) + c sampled every 2 s (K: the
+sampled LQR of Bryson's weights on attitude and body rates, the index's on the tether states), with the
+correction c held over 30 blocks per maneuver (block = t_f / 30: 66.7 s, 100 s, 33.3 s), bounds on
+the total input at every block start, OSQP at the defaults (eps 1e-4, polishing). Per QP step: thread CPU time
+(median, p95; the least of R identical runs, which the deterministic settings make identical) and
+the applied input's error against the same QP solved at eps 1e-10 with polishing (% of the bound
+range), next to the closed loop's miss and cost and the saturated terminal LQ law's. Targets:
+median <= 5 ms, input error <= 1 %. ``--quick`` runs only this part on two cases, once (< 1 min).
+
 Run: ``.venv/bin/python bench/mpc.py`` (the paper model when ``tether_ocp.build_model`` exists,
-else the synthetic stand-in), ``--stand-in`` to force the stand-in, ``--steps N``, ``--repeats R``.
+else the synthetic stand-in), ``--stand-in`` to force the stand-in, ``--steps N``, ``--repeats R``,
+``--quick``.
 Prints tables; writes nothing. Step times are wall clock (``perf_counter``) and thread CPU time
 (``thread_time``). The latter is less sensitive to other processes sharing the machine, not
 immune (shared cores and caches slow a thread down too), so each timed run is repeated R times
@@ -383,15 +395,118 @@ def run(case: Case, steps: int, slack_factor: float | None = 2.0, repeats: int =
     return summary
 
 
+# ---------------------------------------------------------------- the pre-stabilised MPC (issue 12)
+PRE_CASES = tuple((mv, lim) for mv in ("maneuver_1", "maneuver_2", "fast_2deg") for lim in (10.0, 20.0))
+PRE_QUICK = (("maneuver_1", 10.0), ("fast_2deg", 10.0))
+PRE_MANEUVERS = {"maneuver_1": (1.0, 2000.0), "maneuver_2": (2.0, 3000.0), "fast_2deg": (2.0, 1000.0)}  # deg, t_f s
+PRE_DT, PRE_BLOCKS, PRE_TIME_TARGET = 2.0, 30, 5e-3
+
+
+def _pre_setup(maneuver: str, limit_deg: float):
+    from tether_ocp import ActuatorLimits, build_model, find_equilibrium, linearize, paper_1994
+    from tether_ocp.weights import TERMINAL_LIMITS, maneuver_weights
+
+    model = build_model(paper_1994(), 1, "aero")
+    eq = find_equilibrium(model)
+    lin = linearize(model, eq)
+    Qb, R, S_f = maneuver_weights(model, eq.x, TERMINAL_LIMITS)
+    deg, t_f = PRE_MANEUVERS[maneuver]
+    z_f = np.zeros(model.nx)
+    z_f[[model.state_names.index("theta_1"), model.state_names.index("phi_1")]] = np.radians(deg)
+    x_min = np.full(model.nx, -np.inf)
+    x_min[model.idx_eps_all] = 0.0
+    # the inner gain: the sampled LQR of Bryson's weights on the attitude and body rates (a stiff attitude loop)
+    # and the index's 1e-3 x Bryson on the tether states (measured: with 1e-3 x Bryson everywhere fast_2deg at
+    # +-20 deg pitches the vehicle over within 110 s; with Bryson everywhere maneuver_2 at +-10 deg misses 0.37 deg)
+    Q_inner = 1e-3 * Qb
+    attitude = [model.state_names.index(s) for s in ("Phi", "Theta", "Psi", "p", "q", "r")]
+    Q_inner[attitude, attitude] = Qb[attitude, attitude]
+    return (model, eq, lin, 1e-3 * Qb, R, S_f, z_f, t_f, ActuatorLimits.symmetric(np.radians([limit_deg] * 3)), x_min,
+            (Q_inner, R))
+
+
+def _closed_loop_metrics(model, eq, traj, Q, R, S_f, z_f) -> tuple[float, float]:
+    from tether_ocp.metrics import quadratic_index
+
+    dx = traj.x - eq.x
+    miss = max((np.degrees(dx[-1, i] - z_f[i]) for i in (model.state_names.index("theta_1"), model.state_names.index("phi_1"))), key=abs)
+    return quadratic_index(traj.t, dx, traj.u_applied - eq.u, Q, R, S_f, z_f), float(miss)
+
+
+def prestabilised_case(maneuver: str, limit_deg: float, repeats: int) -> dict:
+    """One aero case: the pre-stabilised MPC with its accuracy reference, timing repeats, and the saturated LQ law."""
+    from tether_ocp import TimeVaryingFeedback, finite_horizon_lq, simulate
+    from tether_ocp.prestabilised_mpc import PrestabilisedMPC
+
+    model, eq, lin, Q, R, S_f, z_f, t_f, limits, x_min, inner_weights = _pre_setup(maneuver, limit_deg)
+    block = int(round(t_f / PRE_DT / PRE_BLOCKS))
+    make = lambda **kw: PrestabilisedMPC(lin, Q, R, S_f, z_f, eq, t_f, PRE_DT, limits, x_min, block=block,
+                                         inner_weights=inner_weights, **kw)
+    mpc, ref, err = make(), make(eps_abs=1e-10, eps_rel=1e-10, polish=True, max_iter=200_000), []
+    solve = mpc._solve_block
+
+    def with_reference(j, x):  # the same QP at the same state, solved accurately (its own warm start)
+        solve(j, x)
+        ref._solve_block(j, x)
+        ref._block = j
+        err.append(np.max(np.abs(mpc.steps[-1].u - ref.steps[-1].u)) / (2 * np.radians(limit_deg)))
+
+    mpc._solve_block = with_reference
+    traj = simulate(model, eq.x, t_f, mpc, dt_output=5.0, limits=limits)
+    cpu = [np.array(mpc.cpu_times)]
+    for _ in range(repeats - 1):  # identical runs (deterministic): each step's time is the least of them
+        again = make()
+        rerun = simulate(model, eq.x, t_f, again, dt_output=5.0, limits=limits)
+        assert np.array_equal(rerun.x, traj.x), "a rerun differs: the MPC is not deterministic"
+        cpu.append(np.array(again.cpu_times))
+    cpu = np.min(cpu, axis=0)
+    J, miss = _closed_loop_metrics(model, eq, traj, Q, R, S_f, z_f)
+    lq = finite_horizon_lq(lin.A, lin.B, Q, R, S_f=S_f, z_f=z_f, t_f=t_f, grid_step=t_f / 400)
+    lq_traj = simulate(model, eq.x, t_f, TimeVaryingFeedback.from_lq(lq, eq, limits=limits), dt_output=5.0)
+    J_lq, miss_lq = _closed_loop_metrics(model, eq, lq_traj, Q, R, S_f, z_f)
+    its = np.array([s.iterations for s in mpc.steps])
+    return dict(maneuver=maneuver, limit_deg=limit_deg, block_s=block * PRE_DT, n_blocks=mpc.n_blocks, success=traj.success,
+                solved=all(s.success for s in mpc.steps), cpu_median=float(np.median(cpu)), cpu_p95=float(np.percentile(cpu, 95)),
+                wall_median=float(np.median([s.solve_time for s in mpc.steps])), its_median=int(np.median(its)), its_max=int(its.max()),
+                max_err=float(max(err)), miss=miss, cost=J, max_u_deg=float(np.degrees(np.abs(traj.u_applied).max())),
+                lq_miss=miss_lq, lq_cost=J_lq, lq_success=lq_traj.success, setup_s=mpc.setup_time)
+
+
+def run_prestabilised(cases, repeats: int) -> list[dict]:
+    """The table of the pre-stabilised MPC on the aero cases, with PASS/FAIL against the targets."""
+    print(f"\n== pre-stabilised MPC (u = u_eq - K dx + c, K the sampled LQR, Bryson on attitude and rates), nonlinear closed loop: dt = {PRE_DT:g} s,"
+          f" c held over {PRE_BLOCKS} blocks per maneuver, bounds at block starts, OSQP eps 1e-4 + polish; step = one QP (CPU, least of"
+          f" {repeats} identical runs); error = |u - u_accurate|inf / bound range, accurate = eps 1e-10 + polish")
+    print("maneuver    limit  block s | CPU med   p95 ms | wall med | its med/max | max err % | miss deg (LQ sat.)"
+          "     | cost (LQ sat.)        | max|u| deg | time  err")
+    rows = []
+    for mv, lim in cases:
+        r = prestabilised_case(mv, lim, repeats)
+        ok_t, ok_e = r["cpu_median"] <= PRE_TIME_TARGET, r["max_err"] <= ACCURACY_TARGET
+        miss_ok = abs(r["miss"]) <= abs(r["lq_miss"])
+        print(f"{mv:10s} {lim:5.0f}  {r['block_s']:7.1f} | {1e3 * r['cpu_median']:7.2f} {1e3 * r['cpu_p95']:6.2f} | {1e3 * r['wall_median']:8.2f}"
+              f" | {r['its_median']:4d}/{r['its_max']:5d} | {100 * r['max_err']:9.3f} | {r['miss']:+.4f} ({r['lq_miss']:+.4f}{'' if r['lq_success'] else '*'})"
+              f" {'<=' if miss_ok else '> '} | {r['cost']:9.4g} ({r['lq_cost']:9.4g}) | {r['max_u_deg']:10.2f} |"
+              f" {'PASS' if ok_t else 'FAIL'}  {'PASS' if ok_e else 'FAIL'}{'' if r['success'] and r['solved'] else '  (run or QP failed)'}")
+        rows.append(r)
+    print("  (* the LQ law's run stopped early; its miss is at the last state reached)")
+    return rows
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--stand-in", action="store_true", help="use the synthetic stand-in model")
     parser.add_argument("--steps", type=int, default=200, help="closed-loop samples per run (default 200)")
     parser.add_argument("--repeats", type=int, default=3,
                         help="identical timing runs; each step's time is their minimum (default 3)")
+    parser.add_argument("--quick", action="store_true", help="only the pre-stabilised MPC, on two cases, one run (< 1 min)")
     args = parser.parse_args()
     t0 = time.perf_counter()
-    run(load_case(args.stand_in), args.steps, repeats=args.repeats)
+    if args.quick:
+        run_prestabilised(PRE_QUICK, repeats=1)
+    else:
+        run(load_case(args.stand_in), args.steps, repeats=args.repeats)
+        run_prestabilised(PRE_CASES, repeats=args.repeats)
     print(f"\n(total bench time {time.perf_counter() - t0:.0f} s)")
 
 

@@ -12,7 +12,9 @@ presets. After t_f the vehicle is held at the target by an LQR about the trim fo
 controls free (the target is not a natural equilibrium).
 
 Reproduces: Figs. 12-17 (tether angles, stretch, attitude) and Fig. 18 (controls). Writes
-``results/maneuvers/``.
+``results/maneuvers/``. Each (preset, maneuver, control, index) is one case of the case runner
+(``tether_ocp.sweep``); its record carries the histories the figures plot (on the output grid, under
+``"figure"``), which ``run`` moves out of the summary.
 """
 
 from __future__ import annotations
@@ -26,10 +28,12 @@ from tether_ocp import (StateFeedback, TimeVaryingFeedback, bryson, build_model,
                         paper_1994, paper_1994_calibrated, polynomial_tracking_lq, simulate)
 from tether_ocp.metrics import quadratic_index
 from tether_ocp.plotting import Curve, Panel, bar_chart, time_histories
-from tether_ocp.studies import Progress, Summary, main
+from tether_ocp.studies import Summary, SweepOptions, main
+from tether_ocp.sweep import failed_cases, run_cases
 from tether_ocp.weights import DEFAULT_CONTROL_LIMITS, TERMINAL_LIMITS, maneuver_weights, max_control_vector, max_state_vector, tether_weighted
 
 NAME = "maneuvers"
+VERSION = 1  # of maneuver_case's records: bump it when they change
 PRESETS = {"faithful": paper_1994, "calibrated": paper_1994_calibrated}
 MANEUVERS = {"maneuver_1": (1.0, 2000.0), "maneuver_2": (2.0, 3000.0)}  # (angle change deg, duration s)
 
@@ -53,31 +57,64 @@ class Config:
 QUICK = Config(presets=("faithful",), maneuvers=("maneuver_1",), controls=("aero",), hold_time=100.0, dt_output=20.0, grid_step=20.0)
 
 
-def run(cfg: Config = Config()) -> Summary:
+@dataclass(frozen=True)
+class Case:
+    """One maneuver, control and index, with the design and simulation settings of the Config."""
+
+    preset: str
+    maneuver: str
+    control: str
+    index: str
+    angle_change_deg: float
+    t_f: float
+    running_weight: float
+    tracking_tolerance_deg: float
+    hold_time: float
+    dt_output: float
+    grid_step: float
+
+
+def run(cfg: Config = Config(), options: SweepOptions = SweepOptions()) -> Summary:
     started = time.perf_counter()
-    cases = [(p, mv, c, ix) for p in cfg.presets for mv in cfg.maneuvers for c in cfg.controls for ix in ("terminal", "tracking")]
-    prog = Progress(NAME, len(cases))
+    settings = dict(running_weight=cfg.running_weight, tracking_tolerance_deg=cfg.tracking_tolerance_deg, hold_time=cfg.hold_time,
+                    dt_output=cfg.dt_output, grid_step=cfg.grid_step)
+    cases = [Case(p, mv, c, ix, *MANEUVERS[mv], **settings)
+             for p in cfg.presets for mv in cfg.maneuvers for c in cfg.controls for ix in ("terminal", "tracking")]
     # --- every maneuver, control and index on the nonlinear model
+    sweep = run_cases(NAME, VERSION, maneuver_case, cases, options,
+                      label=lambda k: f"{k.preset}, {k.maneuver}, {k.control} control, {k.index} index")
     runs, trajs = [], {}
-    for p, mv, c, ix in cases:
-        prog.step(f"{p}, {mv}, {c} control, {ix} index")
-        rec, tr, eq, model = run_case(p, mv, c, ix, cfg)
+    for case, rec in zip(cases, sweep.records):
+        if rec.get("completed") is False:
+            continue
+        rec = dict(rec)
+        fig = rec.pop("figure", None)
         runs.append(rec)
-        if tr is not None:
-            trajs[(p, mv, c, ix)] = (tr, eq, model)
+        if fig is not None:
+            trajs[(case.preset, case.maneuver, case.control, case.index)] = fig
     # --- the terminal index against the tracking index, case by case
     record = {"config": asdict(cfg), "maneuvers": {k: {"angle_change_deg": a, "t_f_s": tf} for k, (a, tf) in MANEUVERS.items()},
-              "terminal_tolerances": asdict(TERMINAL), "runs": runs, "terminal_vs_tracking": terminal_vs_tracking(runs)}
-    return Summary(NAME, record, dict(trajs=trajs, config=cfg), started=started)
+              "terminal_tolerances": asdict(TERMINAL), "runs": runs, "terminal_vs_tracking": terminal_vs_tracking(runs), **failed_cases(sweep)}
+    return Summary(NAME, record, dict(trajs=trajs, config=cfg), started=started, sweep=sweep.info)
 
 
-def run_case(preset, maneuver, control, index, cfg):
+def maneuver_case(case: Case) -> dict:
+    """One case's record, with the histories the figures plot (``"figure"``) when the nonlinear run finished."""
+    rec, traj, eq, model = run_case(case.preset, case.maneuver, case.control, case.index, case)
+    if traj is not None:
+        rec["figure"] = {"t": traj.t, "deviation": {h[0]: traj.x[:, model.state_names.index(h[0])] - eq.x[model.state_names.index(h[0])]
+                                                    for h in HISTORIES},
+                         "u_applied": dict(zip(traj.input_names, traj.u_applied.T))}
+    return rec
+
+
+def run_case(preset, maneuver, control, index, cfg: Case):
     """One maneuver on the nonlinear model: the terminal (or tracking) LQ law to t_f, then the LQR hold about the trim."""
     model = build_model(PRESETS[preset](), 1, control)
     if model.time_varying:
         raise ValueError("the maneuver study assumes a time-invariant model (equatorial orbit, still air)")
     eq = find_equilibrium(model)
-    dtheta, t_f = MANEUVERS[maneuver]
+    dtheta, t_f = cfg.angle_change_deg, cfg.t_f
     z_f = np.zeros(model.nx)
     z_f[model.idx_theta(1)] = z_f[model.idx_phi(1)] = np.radians(dtheta)
     t0 = time.perf_counter()
@@ -247,25 +284,23 @@ def figures(summary: Summary):
                                                          "miss at t_f (deg)", "Final miss: terminal-only vs tracking index", log=True)
 
 
-def deviation(run, state: str) -> np.ndarray:
-    """A state's history minus its initial equilibrium value, for `run` = (trajectory, equilibrium, model)."""
-    tr, eq, model = run
-    i = model.state_names.index(state)
-    return tr.x[:, i] - eq.x[i]
+def deviation(run: dict, state: str) -> np.ndarray:
+    """A state's history minus its initial equilibrium value, from a case's figure data."""
+    return np.asarray(run["deviation"][state])
 
 
 def history_panels(terminal: dict) -> list[Panel]:
     """One panel per state of HISTORIES, one curve per (preset, control) of the terminal law."""
-    return [Panel([Curve(run[0].t, convert(deviation(run, state)), f"{p}, {CONTROL_NAMES[c]}", "-" if c == "aero" else "--")
+    return [Panel([Curve(np.asarray(run["t"]), convert(deviation(run, state)), f"{p}, {CONTROL_NAMES[c]}", "-" if c == "aero" else "--")
                    for (p, c), run in terminal.items()], ylabel, title) for state, convert, ylabel, title in HISTORIES]
 
 
 def control_panels(terminal: dict) -> list[Panel]:
     """One panel per (preset, control): every applied input (deflections in deg)."""
     panels = []
-    for (p, c), (tr, _, _) in terminal.items():
+    for (p, c), run in terminal.items():
         conv = np.degrees if c == "aero" else (lambda v: v)
-        panels.append(Panel([Curve(tr.t, conv(tr.u_applied[:, k]), n) for k, n in enumerate(tr.input_names)],
+        panels.append(Panel([Curve(np.asarray(run["t"]), conv(np.asarray(u)), n) for n, u in run["u_applied"].items()],
                             "deflection (deg)" if c == "aero" else "thrust (N), torque (N m)", f"{p}: {CONTROL_NAMES[c]}"))
     return panels
 
@@ -274,7 +309,7 @@ def index_panels(runs: dict) -> list[Panel]:
     """theta_1 and phi_1 under the terminal (solid) and the tracking (dashed) index, per control."""
     if not runs:
         return []
-    return [Panel([Curve(run[0].t, np.degrees(deviation(run, state)), f"{c}, {ix} index", "-" if ix == "terminal" else "--")
+    return [Panel([Curve(np.asarray(run["t"]), np.degrees(deviation(run, state)), f"{c}, {ix} index", "-" if ix == "terminal" else "--")
                    for (c, ix), run in runs.items()], f"{state} change (deg)", state) for state in ("theta_1", "phi_1")]
 
 

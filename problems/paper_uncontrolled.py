@@ -19,7 +19,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from tether_ocp import build_model, find_equilibrium, linearize, paper_1994, simulate, simulate_linear
-from tether_ocp.paper_data import PAPER_IMPULSE, paper_perturbed_state
 from tether_ocp.plotting import Curve, Panel, time_histories
 from tether_ocp.studies import Summary, main
 
@@ -69,13 +68,8 @@ def run(cfg: Config = Config()) -> Summary:
 
 
 def perturbed_state(model, x_eq, cfg: Config) -> np.ndarray:
-    """The paper's perturbed state with the impulses of `cfg`."""
-    x0 = paper_perturbed_state(model, x_eq)
-    x0[model.idx_v(1, 1)] *= cfg.theta_dot0 / PAPER_IMPULSE["theta1_dot"]
-    x0[model.idx_v(1, 2)] *= cfg.phi_dot0 / PAPER_IMPULSE["phi1_dot"]
-    x0[model.idx_rates.start + 1] = cfg.q0
-    x0[model.idx_rates.start + 2] = cfg.r0
-    return x0
+    """The paper's perturbed state with the impulses of `cfg` (tether angle rates in rad/s, body rates in rad/s)."""
+    return model.state(x_eq, theta_1_dot=cfg.theta_dot0, phi_1_dot=cfg.phi_dot0, q=cfg.q0, r=cfg.r0)
 
 
 def figures(summary: Summary):

@@ -12,7 +12,9 @@ aerodynamic run with saturating surfaces. The paper gives no Q and R, so a sweep
 shows the trade-off instead of one pair.
 
 Reproduces: Figs. 6-11 (tether angles, control activity, pitch, yaw, stretch). Writes
-``results/station_keeping/``.
+``results/station_keeping/``. Every closed loop (main runs and sweep points) is one case of the case
+runner (``tether_ocp.sweep``); the main runs' records carry the histories the figures plot (on the
+output grid, under ``"figure"``), which ``run`` moves out of the summary.
 """
 
 from __future__ import annotations
@@ -28,10 +30,12 @@ from tether_ocp.metrics import libration_decay, time_constants, trajectory_metri
 from tether_ocp.paper_data import paper_perturbed_state
 from tether_ocp.perturbations import PAPER_STATION_KEEPING
 from tether_ocp.plotting import Axes, Curve, Panel, time_histories, xy_figure
-from tether_ocp.studies import Progress, Summary, main
+from tether_ocp.studies import Summary, SweepOptions, main
+from tether_ocp.sweep import failed_cases, run_cases
 from tether_ocp.weights import DEFAULT_CONTROL_LIMITS, StateLimits, max_control_vector, max_state_vector, tether_weighted
 
 NAME = "station_keeping"
+VERSION = 1  # of station_case's records: bump it when they change
 PRESETS = {"faithful": paper_1994, "calibrated": paper_1994_calibrated}
 DAMPED_RATIO = 0.1  # "damped within two orbits": the transient's last-quarter peak-to-peak <= 10 % of its first orbit's
 MAX_ATTITUDE_DEG = 45.0  # ... with the vehicle's attitude excursion below this (beyond it the linear-in-alpha aerodynamics are not credible)
@@ -51,42 +55,82 @@ class Config:
 QUICK = Config(orbits=0.1, dt_output=20.0, presets=("faithful",), sweep_weights=(4.0,))
 
 
-def run(cfg: Config = Config()) -> Summary:
+@dataclass(frozen=True)
+class Case:
+    """One closed loop on the perturbed truth model (control "none": the uncontrolled response)."""
+
+    preset: str
+    control: str
+    tether_weight: float
+    saturation_deg: float | None  # None: ideal actuators
+    orbits: float
+    dt_output: float
+    control_scale: float
+    figure: bool = False  # the record carries the histories the figures plot
+
+
+def study_cases(cfg: Config) -> list[tuple[str, Case]]:
+    """(role, case) of every run: per preset the uncontrolled, ideal aero and thrust, saturated aero runs, then the sweep."""
+    out = []
+    for p in cfg.presets:
+        main_run = dict(preset=p, tether_weight=cfg.tether_weight, orbits=cfg.orbits, dt_output=cfg.dt_output, control_scale=cfg.control_scale)
+        out += [("main", Case(control="none", saturation_deg=None, figure=True, **main_run)),
+                ("main", Case(control="aero", saturation_deg=None, figure=True, **main_run)),
+                ("main", Case(control="thrust", saturation_deg=None, figure=True, **main_run)),
+                ("saturated", Case(control="aero", saturation_deg=cfg.saturation_deg, **main_run))]
+        for control, sat in (("aero", None), ("aero", cfg.saturation_deg), ("thrust", None)):
+            out += [("sweep", Case(p, control, w, sat, cfg.orbits, max(cfg.dt_output, 10.0), cfg.control_scale)) for w in cfg.sweep_weights]
+    return out
+
+
+def describe(case: Case) -> str:
+    if case.control == "none":
+        return f"{case.preset}: uncontrolled, perturbed"
+    sat = f" with +-{case.saturation_deg:g} deg saturation" if case.saturation_deg is not None else ", ideal actuators"
+    return f"{case.preset}: LQR {case.control}{sat}, tether weight x{case.tether_weight:g}{'' if case.figure else f', dt {case.dt_output:g} s'}"
+
+
+def run(cfg: Config = Config(), options: SweepOptions = SweepOptions()) -> Summary:
     started = time.perf_counter()
-    prog = Progress(NAME, len(cfg.presets) * (3 + 1 + 3 * len(cfg.sweep_weights)))
-    runs, trajs, sweep = [], {}, []
-    sat = ActuatorLimits.symmetric(np.radians([cfg.saturation_deg] * 3))
-    for preset in cfg.presets:
-        # --- the uncontrolled response, then the two LQR laws with ideal actuators
-        prog.step(f"{preset}: uncontrolled, perturbed")
-        rec, tr, eq = uncontrolled(preset, cfg)
+    # --- every closed loop: uncontrolled, the two LQR laws with ideal actuators, aero with saturation, the weight sweep
+    roles = study_cases(cfg)
+    sweep = run_cases(NAME, VERSION, station_case, [c for _, c in roles], options, label=describe)
+    runs, trajs, points = [], {}, []
+    for (role, case), rec in zip(roles, sweep.records):
+        if rec.get("completed") is False:
+            continue
+        rec = dict(rec)
+        fig = rec.pop("figure", None)
+        if role == "sweep":  # speed against effort and attitude
+            points.append(sweep_point(rec, case.preset, case.control, case.saturation_deg, case.tether_weight))
+            continue
+        if role == "saturated":
+            rec["variant"] = f"saturated at {cfg.saturation_deg:g} deg"
         runs.append(rec)
-        trajs[(preset, "none")] = (tr, eq)
-        for control in ("aero", "thrust"):
-            prog.step(f"{preset}: LQR {control}, ideal actuators")
-            rec, tr, eq, _ = run_case(preset, control, cfg, cfg.tether_weight, with_traj=True)
-            runs.append(rec)
-            trajs[(preset, control)] = (tr, eq)
-        # --- aerodynamic control with real (saturating) actuators
-        prog.step(f"{preset}: LQR aero with +-{cfg.saturation_deg:g} deg saturation")
-        rec = run_case(preset, "aero", cfg, cfg.tether_weight, limits=sat)
-        rec["variant"] = f"saturated at {cfg.saturation_deg:g} deg"
-        runs.append(rec)
-        # --- the weight sweep: speed against effort and attitude
-        for control, lim in (("aero", None), ("aero", sat), ("thrust", None)):
-            for w in cfg.sweep_weights:
-                prog.step(f"{preset}: weight sweep, {control}{' saturated' if lim else ''}, tether weight x{w:g}")
-                rec = run_case(preset, control, replace(cfg, dt_output=max(cfg.dt_output, 10.0)), w, limits=lim)
-                sweep.append(sweep_point(rec, preset, control, cfg.saturation_deg if lim else None, w))
+        if fig is not None:
+            trajs[(case.preset, case.control)] = fig
     record = {"config": asdict(cfg), "design_conditions": "equatorial circular orbit (6578 km), still air, n = 1",
               "truth_perturbations": PAPER_STATION_KEEPING.as_dict(), "default_control_limits": DEFAULT_CONTROL_LIMITS,
               "state_limits": asdict(StateLimits()),
               "weights_choice": ("the paper gives no Q and R: Bryson's rule with the bounds of tether_ocp.weights, tether bounds divided by "
-                                 f"tether_weight = {cfg.tether_weight:g} for the main runs; the sweep varies tether_weight"), "runs": runs, "weight_sweep": sweep,
-              "finding": finding(runs, sweep)}
+                                 f"tether_weight = {cfg.tether_weight:g} for the main runs; the sweep varies tether_weight"), "runs": runs,
+              "weight_sweep": points, "finding": finding(runs, points), **failed_cases(sweep)}
     periods = {p: PRESETS[p]().orbit.period for p in cfg.presets}
-    return Summary(NAME, record, dict(trajs=trajs, periods=periods, presets=cfg.presets, saturation_deg=cfg.saturation_deg), started=started)
+    return Summary(NAME, record, dict(trajs=trajs, periods=periods, presets=cfg.presets, saturation_deg=cfg.saturation_deg), started=started,
+                   sweep=sweep.info)
 
+
+def station_case(case: Case) -> dict:
+    """One case's record: the uncontrolled response or an LQR closed loop, with the figure histories if asked for."""
+    if case.control == "none":
+        rec, traj, eq = uncontrolled(case.preset, case)
+    else:
+        limits = None if case.saturation_deg is None else ActuatorLimits.symmetric(np.radians([case.saturation_deg] * 3))
+        rec, traj, eq, _ = run_case(case.preset, case.control, case, case.tether_weight, limits=limits, with_traj=True)
+    if case.figure:
+        rec["figure"] = {"t": traj.t, "deviation": {h[1]: traj.state(h[1]) - eq.x[traj.state_names.index(h[1])] for h in HISTORIES},
+                         "u_applied": dict(zip(traj.input_names, traj.u_applied.T))}
+    return rec
 
 
 def design(model, eq, tether_weight, scale):
@@ -232,8 +276,8 @@ def history_panels(d: dict, state: str, convert, ylabel: str) -> list[Panel]:
         curves = []
         for ctrl, style in (("none", ":"), ("aero", "-"), ("thrust", "--")):
             if (p, ctrl) in d["trajs"]:
-                tr, eq = d["trajs"][(p, ctrl)]
-                curves.append(Curve(tr.t / d["periods"][p], convert(tr.state(state) - eq.x[tr.state_names.index(state)]), LAW_NAMES[ctrl], style))
+                fig = d["trajs"][(p, ctrl)]
+                curves.append(Curve(np.asarray(fig["t"]) / d["periods"][p], convert(np.asarray(fig["deviation"][state])), LAW_NAMES[ctrl], style))
         panels.append(Panel(curves, ylabel, f"{p} preset"))
     return panels
 
@@ -245,8 +289,8 @@ def control_activity(d: dict):
         for ctrl, unit, conv in (("aero", "deg", np.degrees), ("thrust", "N, N m", lambda v: v)):
             if (p, ctrl) not in d["trajs"]:
                 continue
-            tr, _ = d["trajs"][(p, ctrl)]
-            curves = [Curve(tr.t / d["periods"][p], conv(tr.u_applied[:, k]), name) for k, name in enumerate(tr.input_names)]
+            fig = d["trajs"][(p, ctrl)]
+            curves = [Curve(np.asarray(fig["t"]) / d["periods"][p], conv(np.asarray(u)), name) for name, u in fig["u_applied"].items()]
             panels.append(Panel(curves, f"control ({unit})", f"{p}: {'aerodynamic' if ctrl == 'aero' else 'reaction'} control"))
     return time_histories(panels, "Control activity during station keeping (cf. Fig. 8)", ncols=2, width=12)
 

@@ -8,7 +8,9 @@ C_D = 2.2; US Standard Atmosphere 1976; n = 1, 2, 5, 10, 20, 50 segments, every 
 tether mass lumped (for n = 1 half of it on the vehicle).
 
 Reproduces: no figure of the paper; it checks the paper's single-segment tether (n = 1).
-Writes ``results/tether_convergence/`` (summary.json, table.md, shape and spectrum figure).
+Writes ``results/tether_convergence/`` (summary.json, table.md, shape and spectrum figure). Each n is
+one case of the case runner (``tether_ocp.sweep``); its record carries the tether shape the figure
+plots (n + 1 points), which ``run`` moves out of the summary.
 """
 
 from __future__ import annotations
@@ -21,9 +23,11 @@ import numpy as np
 from tether_ocp import build_model, find_equilibrium, linearize, modal_analysis, paper_1994
 from tether_ocp.calibration import equilibrium_report
 from tether_ocp.plotting import Axes, Curve, xy_figure
-from tether_ocp.studies import Progress, Summary, main
+from tether_ocp.studies import Summary, SweepOptions, main
+from tether_ocp.sweep import failed_cases, run_cases
 
 NAME = "tether_convergence"
+VERSION = 1  # of converge_case's records: bump it when they change
 TRACKED = ("in-plane libration", "out-of-plane libration", "in-plane transverse 1", "out-of-plane transverse 1",
            "tether longitudinal", "pitch")
 
@@ -36,36 +40,39 @@ class Config:
 QUICK = Config(n_values=(1, 2, 5))
 
 
-def run(cfg: Config = Config()) -> Summary:
+@dataclass(frozen=True)
+class Case:
+    """One discretization of Table 1's tether (paper_1994 preset, lumped tether mass, aerodynamic control)."""
+
+    n_segments: int
+
+
+def run(cfg: Config = Config(), options: SweepOptions = SweepOptions()) -> Summary:
     started = time.perf_counter()
-    prog = Progress(NAME, len(cfg.n_values))
     params = paper_1994()
-    # --- every discretization: equilibrium, shape, lowest modes
-    cases, shapes = [], {}
-    for n in cfg.n_values:
-        prog.step(f"n = {n}: build, equilibrium, linearization, modes")
-        rec, shape = converge_case(params, n)
-        cases.append(rec)
-        if shape is not None:
-            shapes[n] = shape
+    # --- every discretization: equilibrium, shape, lowest modes (one case each)
+    sweep = run_cases(NAME, VERSION, converge_case, [Case(n) for n in cfg.n_values], options,
+                      label=lambda c: f"n = {c.n_segments}: build, equilibrium, linearization, modes")
+    cases = [{k: v for k, v in r.items() if k != "shape_km"} for r in sweep.completed]
+    shapes = {r["n_segments"]: np.array(r["shape_km"]) for r in sweep.completed if "shape_km" in r}
     # --- each against the finest
     difference_to_finest(cases)
     tether = params.tether
     record = {"config": {"n_values": list(cfg.n_values)},
               "tether": {"linear_density_kg_m": tether.linear_density, "diameter_m": tether.diameter,
                          "drag_coefficient": tether.drag_coefficient, "EA_N": tether.EA, "length_m": tether.length},
-              "cases": cases}
-    return Summary(NAME, record, shapes, started=started)
+              "cases": cases, **failed_cases(sweep)}
+    return Summary(NAME, record, shapes, started=started, sweep=sweep.info)
 
 
-
-def converge_case(params, n: int) -> tuple[dict, np.ndarray | None]:
-    """One discretization: equilibrium, shape (km, nodes m_1..m_n and P) and the first mode of each tracked kind."""
+def converge_case(case: Case) -> dict:
+    """One discretization: equilibrium, shape (``shape_km``: x, y, z of nodes m_1..m_n and P) and the first mode of each tracked kind."""
+    params, n = paper_1994(), case.n_segments
     model = build_model(params, n, "aero", tether_mass="lumped")
     eq = find_equilibrium(model)
     rec = {"n_segments": n, "equilibrium_success": eq.success, "equilibrium_message": eq.message}
     if not eq.success:
-        return rec, None
+        return rec
     rep = equilibrium_report(model, eq)
     out = model.evaluate_outputs(eq.x)
     modes = modal_analysis(linearize(model, eq))
@@ -79,8 +86,9 @@ def converge_case(params, n: int) -> tuple[dict, np.ndarray | None]:
         "tether_mass_kg": float(np.sum(model.masses) - params.vehicle.mass),
         "modes": {lbl: ({"re": first[lbl].eigenvalue.real, "im": first[lbl].eigenvalue.imag} if lbl in first else None) for lbl in TRACKED},
         "n_unstable_modes": int(sum(1 for md in modes if md.eigenvalue.real > 0)),
+        "shape_km": np.hstack([out["positions"], np.zeros((3, 1))]) / 1e3,
     })
-    return rec, np.hstack([out["positions"], np.zeros((3, 1))]) / 1e3
+    return rec
 
 
 def difference_to_finest(cases: list[dict]) -> None:

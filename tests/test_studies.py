@@ -127,3 +127,49 @@ def test_study_constraint_ablation(results):
     assert "slack" in " ".join(ocp["active_constraints"])
     assert max(ocp["metrics"]["max_abs_u"].values()) <= 200.0 * (1 + 1e-6)
     assert (out / "table.md").exists() and (out / "cost_and_miss.png").stat().st_size > 10_000
+
+
+def test_main_keeps_the_case_cache_beside_the_quick_results_and_reuses_it(results):
+    # the command line of a study on the case runner: a quick run caches its cases in results/<name>-quick/cases/,
+    # a rerun takes all of them from there and writes the same summary
+    from tether_ocp.studies import main
+
+    mod = load("tether_convergence")
+    quick = mod.Config(n_values=(1, 2))
+
+    def cli(*argv):
+        main(mod.NAME, mod.run, mod.Config(), quick, tables=mod.tables, argv=["--quick", *argv])
+        return json.loads((results / "tether_convergence-quick" / "summary.json").read_text())
+
+    first = cli()
+    cases = sorted((results / "tether_convergence-quick" / "cases").glob("*.json"))
+    assert len(cases) == len(quick.n_values) and not (results / "tether_convergence").exists()
+    assert first["provenance"]["sweep"]["computed"] == len(cases) and "shape_km" not in first["cases"][0]
+    stamps = [p.stat().st_mtime_ns for p in cases]
+    again = cli()  # the result set is replaced whole, the cache survives and is used
+    assert again["provenance"]["sweep"]["from_cache"] == len(cases) and again["provenance"]["sweep"]["computed"] == 0
+    assert [p.stat().st_mtime_ns for p in cases] == stamps
+    assert {k: v for k, v in again.items() if k != "provenance"} == {k: v for k, v in first.items() if k != "provenance"}
+    fresh = cli("--fresh")
+    assert fresh["provenance"]["sweep"]["computed"] == len(cases)
+    assert {k: v for k, v in fresh.items() if k != "provenance"} == {k: v for k, v in first.items() if k != "provenance"}
+
+
+def test_main_passes_the_options_only_to_studies_on_the_case_runner(results):
+    from tether_ocp.studies import SweepOptions, main
+
+    seen = []
+
+    def plain(cfg):
+        return Summary("plain", {"config": cfg})
+
+    def on_runner(cfg, options=SweepOptions()):
+        seen.append(options)
+        return Summary("runner", {"config": cfg})
+
+    main("plain", plain, 1, 2, argv=["--backend", "processes", "--workers", "3"])  # ignored, with a note
+    assert json.loads((results / "plain" / "summary.json").read_text())["config"] == 1
+    main("runner", on_runner, 1, 2, argv=["--quick", "--backend", "dask", "--scheduler", "tcp://h:8786", "--fresh"])
+    assert seen == [SweepOptions("dask", None, "tcp://h:8786", True, cache="runner-quick")]
+    with pytest.raises(SystemExit):
+        main("runner", on_runner, 1, 2, argv=["--workers", "2"])  # a pool size for the serial backend

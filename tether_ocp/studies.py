@@ -9,11 +9,18 @@ result. The only module that writes files.
 Results are deterministic: everything that changes from run to run (wall times, versions) goes
 under the ``provenance`` key of the summary. A quick run (``--quick``) writes to
 ``results/<name>-quick/``, never over the committed full results.
+
+A study whose cases run on the case runner (:mod:`tether_ocp.sweep`) takes a second argument,
+``run(config, options)``: the :class:`SweepOptions` that :func:`main` builds from the command line
+(``--backend``, ``--workers``, ``--scheduler``, ``--fresh``), with the per-case cache in
+``results/<name>/cases/`` (``results/<name>-quick/cases/`` for a quick run). That folder survives
+:func:`write_results`; it is git-ignored.
 """
 
 from __future__ import annotations
 
 import argparse
+import inspect
 import json
 import math
 import os
@@ -31,8 +38,15 @@ import numpy as np
 
 from .errors import ParameterError
 
-__all__ = ["Summary", "main", "results_dir", "to_jsonable", "write_json", "write_text", "save_figure", "write_results",
-           "Progress", "provenance"]
+__all__ = ["Summary", "SweepOptions", "BACKENDS", "main", "results_dir", "to_jsonable", "write_json", "write_text", "append_text",
+           "save_figure", "write_results", "Progress", "provenance"]
+
+#: The case runner's backends (:mod:`tether_ocp.sweep`).
+BACKENDS = ("serial", "processes", "dask")
+#: The folder of a result set that holds the case runner's per-case cache; kept across result writes.
+CASES_DIR = "cases"
+#: The environment variable naming a Dask scheduler address (used by ``--backend dask`` without ``--scheduler``).
+SCHEDULER_ENV = "TETHER_OCP_SCHEDULER"
 
 
 @dataclass(frozen=True, eq=False)
@@ -49,6 +63,9 @@ class Summary:
         In-memory products the figures and tables are made from (trajectories, arrays); never written.
     wall_time_s : float
         Seconds the run took (s).
+    sweep : dict, optional
+        What the case runner reports (backend, workers, cases computed and taken from the cache, their
+        compute times in s); written under ``provenance`` (it changes from run to run).
     """
 
     study: str
@@ -56,6 +73,7 @@ class Summary:
     data: Any = None
     wall_time_s: float = 0.0
     started: float = field(default=0.0, repr=False)
+    sweep: dict | None = field(default=None, repr=False)
 
     def __getitem__(self, key: str) -> Any:
         """``summary[key]`` reads the record."""
@@ -65,8 +83,58 @@ class Summary:
         return key in self.record
 
     def with_provenance(self) -> dict:
-        """The record with the ``provenance`` key (versions, machine, wall time) last."""
-        return {**{k: v for k, v in self.record.items() if k != "provenance"}, "provenance": provenance(self.started)}
+        """The record with the ``provenance`` key (versions, machine, wall time, the case runner's report) last."""
+        prov = provenance(self.started)
+        if self.sweep is not None:
+            prov["sweep"] = self.sweep
+        return {**{k: v for k, v in self.record.items() if k != "provenance"}, "provenance": prov}
+
+
+@dataclass(frozen=True)
+class SweepOptions:
+    """How a study's cases run (:func:`tether_ocp.sweep.run_cases`); :func:`main` builds it from the command line.
+
+    Attributes
+    ----------
+    backend : str
+        ``"serial"`` (in this process), ``"processes"`` (the standard library's process pool) or ``"dask"``
+        (``dask.distributed``: a ``LocalCluster``, or the scheduler at `scheduler`).
+    workers : int, optional
+        Processes of the pool or workers of the ``LocalCluster`` (default: the machine's cores); not for
+        ``"serial"`` nor with an existing scheduler.
+    scheduler : str, optional
+        Address of a running Dask scheduler (``tcp://host:8786``); default ``$TETHER_OCP_SCHEDULER``,
+        else a ``LocalCluster``. Only with ``backend="dask"``.
+    fresh : bool
+        Recompute every case, ignoring (and overwriting) the cache.
+    cache : str, optional
+        The results folder whose ``cases/`` holds the per-case records (``"maneuvers"``,
+        ``"maneuvers-quick"``); None (the default when a study's ``run`` is called directly) keeps
+        nothing on disk.
+    """
+
+    backend: str = "serial"
+    workers: int | None = None
+    scheduler: str | None = None
+    fresh: bool = False
+    cache: str | None = None
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.backend, str) or self.backend not in BACKENDS:
+            raise ParameterError(f"`backend` must be one of {', '.join(map(repr, BACKENDS))}; got {self.backend!r}.")
+        if self.workers is not None and (isinstance(self.workers, bool) or not isinstance(self.workers, (int, np.integer))
+                                         or self.workers < 1):
+            raise ParameterError(f"`workers` must be a positive integer or None; got {self.workers!r}.")
+        if self.workers is not None and (self.backend == "serial" or self.scheduler):
+            raise ParameterError(f"`workers` (the size of a process pool or LocalCluster) does not apply to backend {self.backend!r}"
+                                 f"{' with a scheduler' if self.scheduler else ''}; got workers={self.workers!r}.")
+        if self.scheduler is not None and (not isinstance(self.scheduler, str) or not self.scheduler or self.backend != "dask"):
+            raise ParameterError(f"`scheduler` must be a Dask scheduler address (a non-empty string) with backend 'dask'; "
+                                 f"got scheduler={self.scheduler!r} with backend {self.backend!r}.")
+        if not isinstance(self.fresh, (bool, np.bool_)):
+            raise ParameterError(f"`fresh` must be a bool (True or False); got {self.fresh!r}.")
+        if self.cache is not None:
+            _check_name("cache", self.cache)
 
 
 def results_dir(name: str) -> Path:
@@ -170,29 +238,36 @@ def write_json(path: Path, summary: dict) -> Path:
     ----------
     path : Path
     summary : dict
-
-    Returns
-    -------
-    Path
     """
     _atomic_write(Path(path), (json.dumps(to_jsonable(summary), indent=2, sort_keys=False) + "\n").encode())
     return Path(path)
 
 
 def write_text(path: Path, text: str) -> Path:
-    """Write `text` to `path` atomically.
+    """Write `text` to `path` atomically (a temporary file beside it, fsynced, renamed into place).
 
     Parameters
     ----------
     path : Path
     text : str
-
-    Returns
-    -------
-    Path
     """
     _atomic_write(Path(path), text.encode())
     return Path(path)
+
+
+def append_text(path: Path, text: str) -> Path:
+    """Append `text` to the file at `path` (created with its folder if missing): a log, never a result.
+
+    Parameters
+    ----------
+    path : Path
+    text : str
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "a", encoding="utf-8") as fh:
+        fh.write(text)
+    return path
 
 
 def save_figure(fig, path: Path, dpi: int = 130) -> Path:
@@ -298,7 +373,9 @@ def write_results(name: str, summary: dict, figures=(), texts: dict[str, str] | 
     renamed aside, the new one into place, and the old one removed, so files of an earlier run never
     mix with a new run's (a stale figure of a full run beside a quick run's summary). Files get the
     umask's mode. Leftovers of an interrupted earlier write (``.<name>.new-*`` and ``.<name>.old-*``
-    folders) are cleared first; if a kill came between the two renames the old set is restored.
+    folders) are cleared first; if a kill came between the two renames the old set is restored. The
+    case runner's cache (``cases/``) is not part of a result set: it moves from the old folder into
+    the new one.
 
     Parameters
     ----------
@@ -337,6 +414,7 @@ def write_results(name: str, summary: dict, figures=(), texts: dict[str, str] | 
     except BaseException:
         shutil.rmtree(new, ignore_errors=True)
         raise
+    _keep_cases(old, target)
     shutil.rmtree(old, ignore_errors=True)
     if progress is not None:
         progress.note(f"wrote {target}")
@@ -352,26 +430,35 @@ def _recover(base: Path, name: str) -> None:
                 target.rmdir()
             os.rename(left, target)
         else:
+            _keep_cases(left, target)
             shutil.rmtree(left, ignore_errors=True)
     for left in base.glob(f".{name}.new-*"):
         shutil.rmtree(left, ignore_errors=True)
 
 
-def main(study: str, run: Callable[[Any], Summary], config: Any, quick: Any, *,
+def _keep_cases(old: Path, target: Path) -> None:
+    """Move the per-case cache of the set renamed aside (`old`) into the new set, unless that has one."""
+    if (old / CASES_DIR).is_dir() and not (target / CASES_DIR).exists():
+        os.rename(old / CASES_DIR, target / CASES_DIR)
+
+
+def main(study: str, run: Callable[..., Summary], config: Any, quick: Any, *,
          figures: Callable[[Summary], Iterable] | None = None, tables: Callable[[Summary], dict[str, str]] | None = None,
          argv: list[str] | None = None) -> Summary:
-    """The command line every study shares: ``python problems/<study>.py [--quick]``.
+    """The command line every study shares: ``python problems/<study>.py [--quick] [--backend B] [--workers K] [--scheduler ADDR] [--fresh]``.
 
     Runs ``run(config)`` (or ``run(quick)`` with ``--quick``) and writes ``results/<study>/``
     (``results/<study>-quick/`` for a quick run): ``summary.json`` with provenance, the figures of
-    ``figures(summary)`` and the tables of ``tables(summary)``.
+    ``figures(summary)`` and the tables of ``tables(summary)``. A `run` with a second parameter
+    ``options`` gets the :class:`SweepOptions` of the command line, its cache in the results folder;
+    the other studies ignore ``--backend``, ``--workers``, ``--scheduler`` and ``--fresh`` (with a note).
 
     Parameters
     ----------
     study : str
         The study's name.
-    run : callable Config -> Summary
-        The study's computation (writes nothing).
+    run : callable Config -> Summary, or (Config, SweepOptions) -> Summary
+        The study's computation (writes nothing but its case cache).
     config, quick : Config
         The full and the quick configuration.
     figures : callable Summary -> iterable of (file name, Figure), optional
@@ -385,9 +472,27 @@ def main(study: str, run: Callable[[Any], Summary], config: Any, quick: Any, *,
     """
     parser = argparse.ArgumentParser(prog=f"problems/{study}.py", description=f"Run the {study} study and write results/{study}/.")
     parser.add_argument("--quick", action="store_true", help=f"the quick configuration, written to results/{study}-quick/")
+    parser.add_argument("--backend", choices=BACKENDS, default="serial",
+                        help="where the cases run: this process (default), a process pool, or Dask")
+    parser.add_argument("--workers", type=int, default=None, help="size of the process pool or of the Dask LocalCluster (default: cores)")
+    parser.add_argument("--scheduler", default=None, help=f"address of a running Dask scheduler (default ${SCHEDULER_ENV}, else a LocalCluster)")
+    parser.add_argument("--fresh", action="store_true", help=f"recompute every case, ignoring the cache in results/{study}/{CASES_DIR}/")
     args = parser.parse_args(sys.argv[1:] if argv is None else argv)
-    summary = run(quick if args.quick else config)
+    from .plotting import use_file_backend
+    use_file_backend()  # a study writes its figures to files: Agg, whatever MPLBACKEND says
+    name = f"{study}-quick" if args.quick else study
+    try:
+        options = SweepOptions(args.backend, args.workers, args.scheduler, args.fresh, cache=name)
+    except ParameterError as err:
+        parser.error(str(err))
+    cfg = quick if args.quick else config
     prog = Progress(study)
-    write_results(f"{study}-quick" if args.quick else study, summary.with_provenance(),
-                  figures(summary) if figures is not None else (), tables(summary) if tables is not None else None, prog)
+    if "options" in inspect.signature(run).parameters:
+        summary = run(cfg, options=options)
+    else:
+        if options != SweepOptions(cache=name):
+            prog.note("this study does not run on the case runner: --backend, --workers, --scheduler and --fresh are ignored")
+        summary = run(cfg)
+    write_results(name, summary.with_provenance(), figures(summary) if figures is not None else (),
+                  tables(summary) if tables is not None else None, prog)
     return summary
