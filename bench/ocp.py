@@ -1,104 +1,181 @@
-"""Benchmark: the multiple-shooting OCP (Ipopt) for maneuver 1 with both constraints, N = 50, 100, 200.
+"""Benchmark: the stabilised OCP (issue 12) on maneuver 1 with limits that bind, slack and the angle-of-attack bound.
 
-Faithful preset, aerodynamic control, +-10 deg deflection bounds and eps >= 0 at the nodes, warm
-started from the terminal-LQ closed loop (states as simulated, controls sampled at the nodes). The
-OCP's integrator is the default lifted Gauss-Legendre collocation (3 points) with steps of about
-20 s (`--step`), exact Hessian. Prints the NLP build time (CasADi expansion and derivative
-generation, paid once per problem structure), Ipopt's wall time, iterations and the split between
-function evaluations (objective, constraints and their derivatives) and the solver itself (mostly
-MUMPS factorizations, or fatrop's Riccati solves), for three configurations of the same NLP:
-Ipopt (MUMPS on the whole KKT system), fatrop (the same interior-point method with a Riccati recursion
-over the stages), and fatrop with the NLP's functions JIT-compiled by the C compiler (build time includes
-the compilation). The cost column shows which optimum each reaches (the problem is nonconvex: at N = 50
-fatrop finds a lower local optimum than Ipopt, at N = 100 the two agree to 2e-5).
-Target (issue 6): N = 100 in <= 2 s of solver wall time.
-Run: python bench/ocp.py [--quick] [--step S] [--solver ipopt|fatrop|fatrop-jit|all] [--hessian exact|limited-memory]
-     [--integrator collocation|exponential|rk4]
+Faithful preset, n = 1, aerodynamic control, +1 deg in theta_1 and phi_1 in 2000 s, the study's weights (1e-3 x
+Bryson Q, Bryson R, terminal S_f), deflection limits +-5 deg (they bind), eps >= 0 at every collocation point and
+|alpha|, |beta| <= 20 deg. The default discretization: N = 100 intervals, the LQR inner gain (Bryson weights) inside
+the dynamics, u = u_eq - K (x - x_eq) + c with the correction c continuous and piecewise linear (``control_hold=
+"linear"``), two 3-point Radau IIA steps per 20 s interval (``--substeps 1 --degree 4``: the cheaper setting that
+passes on maneuver 1 but not on maneuver 2 at +-20 deg, rates 2.2 %). Warm start: the saturated terminal-LQ closed loop sampled at
+the nodes. Prints, per solver (Ipopt, fatrop, and the same discretization written as a plain CasADi ``Opti`` direct
+collocation solved by Ipopt), the median of 3 solves: success, iterations, cost, build time, solver wall time and its
+split (function evaluations vs the rest: the KKT factorizations), the active constraints; then the one-interval
+defects of the plan (each interval replayed by CVODES from the plan's node under the plan's law, as a share of each
+state's excursion) and PASS/FAIL against the targets: attitude and rate defects <= 1 %, tether <= 0.1 %; solve <= 10 s
+with the default solver on the 2-core machine; >= 3x faster than the Opti baseline.
+Run: python bench/ocp.py [--quick] [--step S] [--solver ipopt|fatrop|all] [--substeps K] [--degree D] [--limit DEG] [--repeats R]
+(--quick: a 200 s move at N = 10, Ipopt and Opti only, one solve each; under a minute.)
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import time
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # MUMPS' BLAS calls are tiny; a second thread only spins
 
+import casadi as ca  # noqa: E402
 import numpy as np  # noqa: E402
 
-from tether_ocp import TimeVaryingFeedback, bryson, build_model, find_equilibrium, finite_horizon_lq, linearize, paper_1994, simulate
-from tether_ocp import SolverError
-from tether_ocp.ocp import ControlBounds, OCPOptions, OCPSpec, TetherSlack, solve_ocp
-from tether_ocp.weights import TERMINAL_LIMITS, max_control_vector, max_state_vector
+from tether_ocp import ActuatorLimits, TimeVaryingFeedback, build_model, find_equilibrium, finite_horizon_lq, linearize, paper_1994, simulate  # noqa: E402
+from tether_ocp.ocp import (AngleOfAttackBounds, ControlBounds, OCPOptions, OCPSpec, TetherSlack, interval_defects,  # noqa: E402
+                            radau_iia, resolve_inner_gain, solve_ocp)
+from tether_ocp.ocp.inner import inner_law  # noqa: E402
+from tether_ocp.weights import TERMINAL_LIMITS, maneuver_weights, max_control_vector, max_state_vector  # noqa: E402
 
-TERMINAL = TERMINAL_LIMITS
+ATTITUDE = ("Phi", "Theta", "Psi", "p", "q", "r")
+
+
+def problem(t_f, angle_deg, N, limit_deg, options):
+    """(model, spec) of the benchmark maneuver, warm-started from the saturated terminal-LQ closed loop."""
+    m = build_model(paper_1994(), 1, "aero")
+    eq = find_equilibrium(m)
+    lin = linearize(m, eq)
+    Qb, R, S_f = maneuver_weights(m, eq.x, TERMINAL_LIMITS)
+    z_f = np.zeros(m.nx)
+    z_f[m.idx_theta(1)] = z_f[m.idx_phi(1)] = np.radians(angle_deg)
+    lq = finite_horizon_lq(lin.A, lin.B, 1e-3 * Qb, R, S_f=S_f, z_f=z_f, t_f=t_f, grid_step=t_f / 400)
+    lim = ActuatorLimits.symmetric(np.radians([limit_deg] * 3))
+    warm = simulate(m, eq.x, t_f, TimeVaryingFeedback.from_lq(lq, eq, limits=lim), t_eval=np.linspace(0.0, t_f, N + 1))
+    spec = OCPSpec(t_f=t_f, n_intervals=N, x0=eq.x, x_eq=eq.x, u_eq=eq.u, Q=1e-3 * Qb, R=R, S_f=S_f, z_f=z_f,
+                   constraints=(ControlBounds(lim.u_min, lim.u_max), TetherSlack(intermediate=True), AngleOfAttackBounds()),
+                   state_scale=max_state_vector(m, eq.x), control_scale=max_control_vector(m),
+                   warm_start=(warm.x, warm.u_applied[:-1]), inner_gain="lqr", options=options)
+    return m, spec
+
+
+def opti_baseline(m, spec):
+    """The same discretization (inner law, linear hold, Radau, constraints, scaling, warm start) as a plain CasADi Opti
+    direct collocation: one symbolic expression per collocation point, Opti's defaults, Ipopt with the same tolerance."""
+    opts, N, h = spec.options, spec.N, spec.t_f / spec.N
+    K = resolve_inner_gain(m, spec)
+    law = inner_law(m.f_t, m.nx, m.nu, spec.x_eq, spec.u_eq, K, opts.control_hold)
+    tau, C, D, B = radau_iia(opts.degree)
+    nxa, nu, d = law.nxa, m.nu, opts.degree
+    Dx, Dv = law.scales(np.asarray(spec.state_scale, float), np.asarray(spec.control_scale, float), h)
+    xe, ve = law.xe_a, law.ve
+    Qa, Sa = np.pad(spec.Q, ((0, nxa - m.nx), (0, nxa - m.nx))), np.pad(spec.S_f, ((0, nxa - m.nx), (0, nxa - m.nx)))
+    za = np.pad(spec.z_f, (0, nxa - m.nx))
+    aoa = m.outputs
+    eps = [i for i, n in enumerate(m.state_names) if n.startswith("eps_")]
+    cb = next(c for c in spec.constraints if isinstance(c, ControlBounds))
+    lim = next(c.limit for c in spec.constraints if isinstance(c, AngleOfAttackBounds))
+    opti = ca.Opti()
+    Xs, Vs = opti.variable(nxa, N + 1), opti.variable(nu, N)
+    X, V = xe[:, None] + Dx[:, None] * Xs, ve[:, None] + Dv[:, None] * Vs
+    xw, vw = law.to_decision(*spec.warm_start, h)
+    opti.set_initial(Xs, ((xw - xe) / Dx).T)
+    opti.set_initial(Vs, ((vw - ve) / Dv).T)
+    J = 0
+    opti.subject_to(X[:m.nx, 0] == spec.x0)
+
+    def path(x, v, t):
+        u = law.applied(x, v)
+        opti.subject_to(opti.bounded(cb.u_min, u, cb.u_max))
+        ab = aoa(x=x[:m.nx], u=u, t=t)
+        opti.subject_to(opti.bounded(-lim, ca.vertcat(ab["alpha"], ab["beta"]), lim))
+        opti.subject_to(x[eps] >= 0)
+        return u
+
+    path(X[:, 0], V[:, 0], 0.0)
+    S = opts.substeps
+    hs = h / S
+    for k in range(N):
+        xa = X[:, k]
+        for i in range(S):  # S Radau steps of d points per interval, the stage values as variables
+            Zs = opti.variable(nxa, d)
+            Z = xe[:, None] + Dx[:, None] * Zs
+            opti.set_initial(Zs, np.tile(((xw[k + 1] - xe) / Dx)[:, None], (1, d)))
+            pts = [xa] + [Z[:, j] for j in range(d)]
+            for j in range(d):
+                t = (k + (i + tau[j]) / S) * h
+                slope = sum(C[r, j] * pts[r] for r in range(d + 1))
+                opti.subject_to((slope - hs * law.f_a(pts[j + 1], V[:, k], t)) / Dx == 0)
+                u = path(pts[j + 1], V[:, k], t)
+                dx = pts[j + 1] - xe
+                J += hs * B[j + 1] * 0.5 * (ca.dot(dx, Qa @ dx) + ca.dot(u - spec.u_eq, spec.R @ (u - spec.u_eq)))
+            xa = Z[:, d - 1]
+        opti.subject_to((X[:, k + 1] - xa) / Dx == 0)
+    miss = X[:, N] - xe - za
+    opti.minimize(J + 0.5 * ca.dot(miss, Sa @ miss))
+    opti.solver("ipopt", {"print_time": False}, {"print_level": 0, "sb": "yes", "tol": opts.tol, "max_iter": opts.max_iter,
+                                                 "mumps_pivtol": 1e-4})
+    t0 = time.perf_counter()
+    try:
+        opti.solve()
+        ok = True
+    except RuntimeError:
+        ok = False
+    wall = time.perf_counter() - t0
+    st = opti.stats()
+    return dict(success=ok and st.get("success", False), iterations=st.get("iter_count", -1), cost=float(opti.debug.value(opti.f)),
+                solve=wall, fe=sum(v for k, v in st.items() if k.startswith("t_wall_nlp")), status=st.get("return_status", "?"))
+
+
+def _row(name, runs, active=""):
+    r = runs[int(np.argsort([x["solve"] for x in runs])[len(runs) // 2])]
+    print(f"| {name} | {r['success']} | {r['status']} | {r['iterations']} | {r['cost']:.6g} | {r.get('build', float('nan')):.1f} s | "
+          f"{r['solve']:.2f} s | {r['fe']:.2f} s | {r['solve'] - r['fe']:.2f} s | {active} |", flush=True)
+    return r
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--quick", action="store_true", help="N = 50 only")
-    ap.add_argument("--step", type=float, default=20.0, help="integration step, s (default 20)")
-    ap.add_argument("--hessian", default="exact", choices=("exact", "limited-memory"))
-    ap.add_argument("--integrator", default="collocation", choices=("collocation", "exponential", "rk4"))
-    ap.add_argument("--solver", default="all", choices=("ipopt", "fatrop", "fatrop-jit", "all"))
+    ap.add_argument("--quick", action="store_true", help="a 200 s move at N = 10, Ipopt and Opti, one solve each")
+    ap.add_argument("--step", type=float, default=20.0, help="interval length, s (default 20: N = 100)")
+    ap.add_argument("--substeps", type=int, default=2, help="Radau steps per interval (default 2)")
+    ap.add_argument("--degree", type=int, default=3, help="Radau points per step (default 3)")
+    ap.add_argument("--limit", type=float, default=5.0, help="deflection limit, deg (default 5: binds)")
+    ap.add_argument("--solver", default="all", choices=("ipopt", "fatrop", "all"))
+    ap.add_argument("--repeats", type=int, default=3)
     args = ap.parse_args()
-    m = build_model(paper_1994(), 1, "aero")
-    eq = find_equilibrium(m)
-    lin = linearize(m, eq)
-    Qb, R = bryson(max_state_vector(m, eq.x), max_control_vector(m))
-    S_f = np.diag(1.0 / max_state_vector(m, eq.x, TERMINAL) ** 2)
-    z_f = np.zeros(m.nx)
-    z_f[m.idx_theta(1)] = z_f[m.idx_phi(1)] = np.radians(1.0)
-    t_f = 2000.0
-    lq = finite_horizon_lq(lin.A, lin.B, 1e-3 * Qb, R, S_f=S_f, z_f=z_f, t_f=t_f, grid_step=5.0)
-    bound = np.radians(10.0)
-    integ = args.integrator
-    configs = ("ipopt", "fatrop", "fatrop-jit") if args.solver == "all" else (args.solver,)
-    if args.hessian != "exact":
-        configs = tuple(c for c in configs if c == "ipopt") or ("ipopt",)
-    print(f"integrator {integ}, step ~{args.step:g} s, Hessian {args.hessian}; warm start: the terminal-LQ closed loop")
-    print(f"machine speed reference: exact Hessian of f at 300 points (CasADi SX VM), median {_reference_ms(m, eq):.1f} ms "
-          "(22-24 ms on the quiet 2-core machine of the README's numbers; scale the wall times by the ratio)")
-    print("| solver | N | steps per interval | success | status | iterations | cost | build | solver wall | function evaluations | solver (rest) |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
-    results = {}
-    for cfg, N in ((c, n) for n in ((50,) if args.quick else (50, 100, 200)) for c in configs):
-        nodes = np.linspace(0.0, t_f, N + 1)
-        warm = simulate(m, eq.x, t_f, TimeVaryingFeedback(lq.t, lq.K_grid, lq.k_grid, eq.x, eq.u), t_eval=nodes)
-        sub = max(1, int(round(t_f / N / args.step)))
-        opts = OCPOptions(integrator=integ, substeps=sub, hessian=args.hessian, solver=cfg.split("-")[0], jit=cfg.endswith("-jit"),
-                          max_iter=300)
-        spec = OCPSpec(t_f=t_f, N=N, x0=eq.x, x_eq=eq.x, u_eq=eq.u, Q=1e-3 * Qb, R=R, S_f=S_f, z_f=z_f,
-                       constraints=(ControlBounds(-np.full(3, bound), np.full(3, bound)), TetherSlack()),
-                       state_scale=max_state_vector(m, eq.x), control_scale=max_control_vector(m), warm_start=(warm.x, warm.u_applied[:-1]),
-                       options=opts)
-        try:
+    t_f, angle = (200.0, 0.1) if args.quick else (2000.0, 1.0)
+    N = 10 if args.quick else max(1, int(round(t_f / args.step)))
+    reps = 1 if args.quick else args.repeats
+    solvers = ("ipopt",) if args.quick or args.solver == "ipopt" else ("fatrop",) if args.solver == "fatrop" else ("ipopt", "fatrop")
+    print(f"maneuver +{angle:g} deg in {t_f:g} s, N = {N}, +-{args.limit:g} deg, slack, |alpha|, |beta| <= 20 deg; "
+          f"inner LQR gain, linear hold, Radau {args.degree} points, {args.substeps} steps per interval; medians of {reps}")
+    print("| solver | success | status | iterations | cost | build | solve | function evaluations | rest (KKT) | active |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    res = {}
+    for solver in solvers:
+        opts = OCPOptions(integrator="radau", substeps=args.substeps, degree=args.degree, control_hold="linear", solver=solver, max_iter=300)
+        m, spec = problem(t_f, angle, N, args.limit, opts)
+        runs = []
+        for _ in range(reps):
             r = solve_ocp(m, spec)
-        except SolverError as err:  # jit without a C compiler
-            print(f"| {cfg} | {N} | {sub} | not available: {err} |||||||||")
-            continue
-        fe = sum(v for k, v in r.timing.items() if k.startswith("t_wall_nlp"))
-        results[cfg, N] = r.solve_time
-        print(f"| {cfg} | {N} | {sub} | {r.success} | {r.status} | {r.iterations} | {r.cost:.6g} | {r.timing.get('build_s', float('nan')):.1f} s | "
-              f"{r.solve_time:.2f} s | {fe:.2f} s | {r.solve_time - fe:.2f} s |", flush=True)
-    print()
-    for cfg in configs:
-        if (cfg, 100) in results:
-            t = results[cfg, 100]
-            print(f"target N = 100 in <= 2 s, {cfg}: {t:.2f} s -> {'PASS' if t <= 2.0 else 'FAIL'}; "
-                  f"ratio to Ipopt: {results.get(('ipopt', 100), float('nan')) / t:.1f}x")
-
-
-def _reference_ms(m, eq) -> float:
-    """Median time of one fixed workload (the Lagrangian Hessian of the right-hand side at 300 points), so that runs
-    on machines of different speed, or on a busy machine, can be compared."""
-    import timeit
-
-    import casadi as ca
-
-    x, u, t, lam = ca.SX.sym("x", m.nx), ca.SX.sym("u", m.nu), ca.SX.sym("t"), ca.SX.sym("l", m.nx)
-    H = ca.Function("H", [x, u, t, lam], [ca.triu(ca.hessian(ca.dot(lam, m.f_t(x, u, t)), ca.vertcat(x, u))[0])]).map(300)
-    a = [np.tile(eq.x[:, None], 300), np.tile(eq.u[:, None], 300), np.zeros((1, 300)), np.ones((m.nx, 300))]
-    return 1e3 * float(np.median(timeit.repeat(lambda: H(*a), number=10, repeat=7))) / 10
+            runs.append(dict(success=r.success, status=r.status, iterations=r.iterations, cost=r.cost, build=r.timing["build_s"],
+                             solve=r.solve_time, fe=sum(v for k, v in r.timing.items() if k.startswith("t_wall_nlp")), result=r))
+        active = ", ".join(f"{c.name} {c.n_active}/{c.n_total}" for c in runs[0]["result"].reports)
+        res[solver] = _row(solver, runs, active)
+    m, spec = problem(t_f, angle, N, args.limit, OCPOptions(integrator="radau", substeps=args.substeps, degree=args.degree,
+                                                             control_hold="linear", max_iter=300))
+    res["opti"] = _row("Opti (Ipopt)", [opti_baseline(m, spec) for _ in range(reps)])
+    plan = res[solvers[0]]["result"]
+    t0 = time.perf_counter()
+    d = interval_defects(m, spec, plan)
+    print(f"\none-interval defects of the {solvers[0]} plan (share of each state's excursion; {time.perf_counter() - t0:.1f} s):")
+    print(" ".join(f"{k} {v:.2e}" for k, v in d.items()))
+    att, teth = max(d[k] for k in ATTITUDE), max(v for k, v in d.items() if k not in ATTITUDE)
+    print(f"attitude and rates <= 1 %: {att:.2%} -> {'PASS' if att <= 1e-2 else 'FAIL'}; "
+          f"tether <= 0.1 %: {teth:.3%} -> {'PASS' if teth <= 1e-3 else 'FAIL'}")
+    if "ipopt" in res:
+        t = res["ipopt"]["solve"]
+        print(f"solve <= 10 s (Ipopt, default): {t:.2f} s -> {'PASS' if t <= 10.0 else 'FAIL'}")
+        ratio = res["opti"]["solve"] / t
+        print(f">= 3x faster than the Opti baseline: {ratio:.1f}x (Opti {res['opti']['solve']:.2f} s, {res['opti']['iterations']} iterations) "
+              f"-> {'PASS' if ratio >= 3 else 'FAIL'}")
+    print(f"(load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores: scale the times by the machine's business)")
 
 
 if __name__ == "__main__":

@@ -1,46 +1,56 @@
-"""Constraint ablation: what the paper's unconstrained laws lose or violate, case by case.
+"""Constraint ablation: what the deflection limits and eps >= 0 cost, and what a constrained OCP or MPC recovers.
 
-Question: the paper states two constraints and then sets them aside: a tether cannot push
-(eps_j >= 0) and control surfaces and thrusters have limits. On the nonlinear model, how do the
-unconstrained terminal LQ law (ideal actuators, and with realistic saturation in the simulation), the
-multiple-shooting OCP (Ipopt) without constraints, with deflection/thrust limits, with the slack
-constraint, with both, and a shrinking-horizon linear MPC (OSQP) with both compare?
+Question: the paper states two constraints and then sets them aside: a tether cannot push (eps_j >= 0) and
+control surfaces and thrusters have limits. On the nonlinear model, how do the unconstrained terminal LQ law
+(ideal actuators, and saturated in the simulation), the OCP (Ipopt) without constraints, with the limits,
+with the slack constraint, with both, with both and a stall-safe angle-of-attack bound, and a pre-stabilised
+shrinking-horizon MPC (OSQP) compare? Where the limits make a maneuver impossible, how far can it go?
 
-Setup: faithful Table 1 preset, n = 1, the index of Eq. 20 with the maneuvers study's weights (1e-3 x
-Bryson Q, Bryson R, S_f from the terminal sizes of weights.TERMINAL_LIMITS: 0.01 deg, 5 m, 1 deg). The paper's two
-maneuvers (+1 deg in 2000 s, +2 deg in 3000 s in theta_1 and phi_1), a fast one (+2 deg in 1000 s) that makes the
-deflection limits bite, and a radial reel-in 1.8 km up the tether in 400 s (63 m more than the
-equilibrium stretch, so the linear law, whose tether can push, flies it slack; R / 100 and a 200 N
-thruster since it needs ~170 N). Controls: aerodynamic at 10 and 20 deg limits, reaction at 20 N /
-1 N m. The OCP uses N = 100 intervals and 20 s collocation steps, warm-started from the terminal-LQ
-closed loop (saturated when the OCP has any constraint); its open-loop solution is replayed on the nonlinear
-model with an LQR correcting around it (u = u_ocp - K (x - x_ocp), saturated when limited). The MPC
-re-solves the remaining maneuver every 20 s. Every metric is measured on the nonlinear closed loop.
+Setup: faithful Table 1 preset, n = 1, the index of Eq. 20 with the maneuvers study's weights (1e-3 x Bryson
+Q, Bryson R, S_f from weights.TERMINAL_LIMITS). Maneuvers: the paper's two (+1 deg in 2000 s, +2 deg in 3000 s
+in theta_1 and phi_1), a fast one (+2 deg in 1000 s) and a radial reel-in 1.8 km up the tether in 400 s by
+thrust (63 m more than the equilibrium stretch, so the linear law flies it slack). Controls: aerodynamic at
+10 and 20 deg, reaction at 20 N / 1 N m (200 N for the reel-in).
 
-Reproduces: no figure of the paper (it drops both constraints); the maneuvers of Figs. 12-18 and a
-radial one, with the constraints put back. Writes ``results/constraint_ablation/`` (summary.json
-with a ``cases`` list, table.md, figures).
+The OCP pre-stabilises the attitude inside its dynamics (u = u_eq - K (x - x_eq) + c with the LQR gain,
+optimising the correction c; Radau collocation), so that its plan resolves the 18 s pitch mode it commands
+(the one-interval defects are measured and recorded); it is warm-started from the terminal-LQ closed loop
+and flown on the nonlinear model by a time-varying LQR along its own trajectory. The MPC predicts with the
+same inner loop (sampled every `mpc_dt` s) and re-plans a correction held over blocks. A maneuver that the
+limits make impossible is shown so by a reachability search (the largest diagonal change of theta_1 and
+phi_1 that an OCP with a hard terminal target reaches within the limits), and its largest feasible
+version (`reachable_fraction` of that) is flown as well.
+
+`success` of a case: it completed, it stayed within what it claims to respect (the limits, eps >= 0, the
+angle-of-attack bound), its final miss is within 10 % of the maneuver on every target state, and for the
+OCP the flown cost is within 10 % of the cost it predicted. The message says which failed.
+
+Reproduces: no figure of the paper (it drops both constraints); the maneuvers of Figs. 12-18 and a radial
+one, with the constraints put back. Writes ``results/constraint_ablation/`` (summary.json with ``cases``
+and ``reachability``, table.md, figures).
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import asdict, dataclass
-from typing import Literal
+from dataclasses import asdict, dataclass, replace
+from functools import lru_cache
 
 import numpy as np
 
 from tether_ocp import (ActuatorLimits, TimeVaryingFeedback, build_model, find_equilibrium, finite_horizon_lq, linearize,
                         lqr, paper_1994, simulate)
 from tether_ocp.metrics import constraint_metrics, quadratic_index
-from tether_ocp.ocp import ControlBounds, OCPSpec, TetherSlack, solve_ocp
-from tether_ocp.plotting import BarPanel, Curve, Panel, bar_grid, time_histories
-from tether_ocp.shrinking_mpc import ShrinkingHorizonMPC
-from tether_ocp.studies import Progress, Summary, main
+from tether_ocp.ocp import AngleOfAttackBounds, ControlBounds, OCPOptions, OCPSpec, TerminalTarget, TetherSlack, interval_defects, solve_ocp
+from tether_ocp.plotting import Curve, Panel, ratio_table, time_histories
+from tether_ocp.prestabilised_mpc import PrestabilisedMPC
+from tether_ocp.studies import Summary, SweepOptions, main
+from tether_ocp.sweep import run_cases
+from tether_ocp.tvlqr import tvlqr
 from tether_ocp.weights import TERMINAL_LIMITS, maneuver_weights, max_control_vector, max_state_vector
 
-NAME = "constraint_ablation"
-TERMINAL = TERMINAL_LIMITS
+NAME, VERSION = "constraint_ablation", 2
+DEG = np.degrees(1.0)
 #: maneuver -> (state changes, duration s, the control sets flown)
 MANEUVERS = {
     "maneuver_1": ({"theta_1": np.radians(1.0), "phi_1": np.radians(1.0)}, 2000.0, ("aero_10deg", "aero_20deg", "thrust_20N")),
@@ -53,31 +63,21 @@ MANEUVERS = {
 CONTROLS = {"aero_10deg": ("aero", np.radians([10.0] * 3)), "aero_20deg": ("aero", np.radians([20.0] * 3)),
             "thrust_20N": ("thrust", np.array([20.0, 20.0, 20.0, 1.0, 1.0, 1.0])),
             "thrust_200N": ("thrust", np.array([200.0, 200.0, 200.0, 1.0, 1.0, 1.0]))}
-
-
-@dataclass(frozen=True)
-class ControllerSpec:
-    """One controller of the ablation: its kind and which of the paper's two constraints it respects.
-
-    kind "lq": the terminal LQ law (`limits`: saturated in the simulation); "ocp": the OCP replayed with an LQR
-    around it (`limits`: ControlBounds and a saturated replay, `slack`: eps >= 0 at every collocation point);
-    "mpc": the shrinking-horizon linear MPC (`limits`: input bounds, `slack`: eps >= 0 on every predicted state).
-    """
-
-    kind: Literal["lq", "ocp", "mpc"]
-    limits: bool = False
-    slack: bool = False
-
-
+#: controller -> (kind, respects the limits, respects eps >= 0, respects |alpha|, |beta| <= AOA_LIMIT)
 CONTROLLERS = {
-    "LQ ideal": ControllerSpec("lq"),
-    "LQ saturated": ControllerSpec("lq", limits=True),
-    "OCP unconstrained": ControllerSpec("ocp"),
-    "OCP limits": ControllerSpec("ocp", limits=True),
-    "OCP slack": ControllerSpec("ocp", slack=True),
-    "OCP limits+slack": ControllerSpec("ocp", limits=True, slack=True),
-    "MPC limits+slack": ControllerSpec("mpc", limits=True, slack=True),
+    "LQ ideal": ("lq", False, False, False),
+    "LQ saturated": ("lq", True, False, False),
+    "OCP unconstrained": ("ocp", False, False, False),
+    "OCP limits": ("ocp", True, False, False),
+    "OCP slack": ("ocp", False, True, False),
+    "OCP limits+slack": ("ocp", True, True, False),
+    "OCP limits+slack+AoA": ("ocp", True, True, True),
+    "MPC limits+slack": ("mpc", True, True, False),
 }
+AOA_LIMIT = float(np.radians(20.0))
+MISS_SHARE = 0.10  # the final miss allowed on each target state, as a share of its change
+COST_SHARE = 0.10  # the OCP's flown cost allowed off its predicted cost
+CLAIM_TOL = {"limits": 1e-9, "eps_m": 0.05, "aoa_rad": float(np.radians(0.5))}  # what "within" tolerates on the closed loop (eps: a 5 cm dip where the plan rides eps = 0 at its nodes)
 
 
 @dataclass(frozen=True)
@@ -85,186 +85,324 @@ class Config:
     maneuvers: tuple[str, ...] = tuple(MANEUVERS)
     controls: tuple[str, ...] = tuple(CONTROLS)
     controllers: tuple[str, ...] = tuple(CONTROLLERS)
-    N: int = 100  # OCP intervals (piecewise-constant controls)
-    collocation_step_s: float = 20.0  # Gauss-Legendre collocation step of the OCP (3 points), s
-    ocp_max_iter: int = 150
-    mpc_dt: float = 20.0  # MPC sample time, s (the horizon shrinks to the end of the maneuver)
+    N: int = 100  # OCP intervals (piecewise-constant corrections)
+    ocp_integrator: str = "radau"
+    ocp_degree: int = 3  # Radau points per step
+    ocp_substeps: int = 2  # Radau steps per interval (1 x 4 points leaves 2.2 % in the rates on maneuver 2 at +-20 deg)
+    ocp_max_iter: int = 300
+    mpc_dt: float = 2.0  # MPC inner-loop sample time, s (well below the 18 s pitch period)
+    mpc_blocks: int = 30  # correction blocks per maneuver (the correction is held over t_f / 30)
     dt_output: float = 5.0
+    reach_maneuver: str = "fast_2deg"  # the maneuver the reachability search scales (aero control sets only)
+    reach_bisections: int = 6
+    reachable_fraction: float = 0.9  # the largest feasible version flown: this share of the reachable change
 
 
-QUICK = Config(maneuvers=("radial_reel_in",), controls=("thrust_200N",), controllers=("LQ ideal", "OCP limits+slack", "MPC limits+slack"), N=20)
-
-
-def run(cfg: Config = Config()) -> Summary:
-    started = time.perf_counter()
-    combos = [(mv, ck, ct) for mv in cfg.maneuvers for ck in cfg.controls if ck in MANEUVERS[mv][2] for ct in cfg.controllers]
-    prog = Progress(NAME, len(combos))
-    cases, trajs = [], {}
-    for mv, ck, ct in combos:
-        prog.step(f"{mv}, {ck}, {ct}")
-        rec, tr = run_case(mv, ck, ct, cfg)
-        cases.append(rec)
-        if tr is not None and tr.success:
-            trajs[(mv, ck, ct)] = tr
-    return Summary(NAME, {"config": asdict(cfg), "cases": cases}, trajs, started=started)
+QUICK = Config(maneuvers=("radial_reel_in",), controls=("thrust_200N",), controllers=("LQ ideal", "OCP limits+slack", "MPC limits+slack"),
+               N=20, reach_maneuver="")
 
 
 @dataclass(frozen=True)
 class Case:
-    """One maneuver and control set: model, operating point, linear model and the index of Eq. 20."""
+    """One controller on one maneuver (scaled by `scale`) and control set, with the discretization it uses."""
+
+    maneuver: str
+    control: str
+    controller: str
+    scale: float
+    N: int
+    ocp_integrator: str
+    ocp_degree: int
+    ocp_substeps: int
+    ocp_max_iter: int
+    mpc_dt: float
+    mpc_blocks: int
+    dt_output: float
+
+
+@dataclass(frozen=True)
+class Reach:
+    """The reachability search of one maneuver and control set (see :func:`reach_record`)."""
+
+    maneuver: str
+    control: str
+    bisections: int
+    reachable_fraction: float
+    N: int
+    ocp_integrator: str
+    ocp_degree: int
+    ocp_substeps: int
+    ocp_max_iter: int
+
+
+def run(cfg: Config = Config(), options: SweepOptions = SweepOptions()) -> Summary:
+    started = time.perf_counter()
+    knobs = {k: getattr(cfg, k) for k in ("N", "ocp_integrator", "ocp_degree", "ocp_substeps", "ocp_max_iter")}
+    reach = [Reach(cfg.reach_maneuver, ck, cfg.reach_bisections, cfg.reachable_fraction, **knobs) for ck in cfg.controls
+             if cfg.reach_maneuver and CONTROLS[ck][0] == "aero" and ck in MANEUVERS[cfg.reach_maneuver][2]]
+    reached = run_cases(NAME + "_reach", VERSION, reach_record, reach, options, label=lambda r: f"reach: {r.maneuver}, {r.control}")
+    reach_records = [r for r in reached.records if "error_type" not in r]
+    scales = {(r["maneuver"], r["control"]): r["flown_scale"] for r in reach_records if 0.0 < r["flown_scale"] < 1.0}
+    cases = [Case(mv, ck, ct, 1.0, mpc_dt=cfg.mpc_dt, mpc_blocks=cfg.mpc_blocks, dt_output=cfg.dt_output, **knobs)
+             for mv in cfg.maneuvers for ck in cfg.controls if ck in MANEUVERS[mv][2] for ct in cfg.controllers]
+    cases += [replace(c, scale=scales[(c.maneuver, c.control)]) for c in cases if (c.maneuver, c.control) in scales]
+    sweep = run_cases(NAME, VERSION, case_record, cases, options, label=lambda c: f"{c.maneuver} x{c.scale:.2f}, {c.control}, {c.controller}")
+    # a record with completed = False is a case that ran and did not finish its flight; one with "error_type" raised
+    records = [r for r in sweep.records if "error_type" not in r]
+    figures = {i: rec.pop("figure") for i, rec in enumerate(records) if "figure" in rec}
+    raised = [r for r in sweep.records + reached.records if "error_type" in r]
+    record = {"config": asdict(cfg), "success_rule": success_rule(), "reachability": reach_records, "cases": records,
+              "mpc_vs_saturated_lq": mpc_vs_lq(records), **({"failed_cases": raised} if raised else {})}
+    return Summary(NAME, record, {"figures": figures}, started=started, sweep=sweep.info)
+
+
+def success_rule() -> dict:
+    return {"final_miss_share_of_change": MISS_SHARE, "ocp_cost_share_off_prediction": COST_SHARE,
+            "claims_tolerance": {"limits_share": CLAIM_TOL["limits"], "eps_m": CLAIM_TOL["eps_m"], "aoa_deg": float(np.degrees(CLAIM_TOL["aoa_rad"]))}}
+
+
+@dataclass(frozen=True)
+class Setup:
+    """One maneuver and control set: model, operating point, linear model, the index of Eq. 20 and the limits."""
 
     model: object
     eq: object
     lin: object
+    Qb: np.ndarray  # Bryson state weight (the LQR and TVLQR weight; the index uses 1e-3 of it)
     Q: np.ndarray
     R: np.ndarray
     S_f: np.ndarray
     z_f: np.ndarray
+    changes: dict
     t_f: float
     limits: ActuatorLimits
-    K_hold: np.ndarray  # the LQR that corrects around an OCP solution on replay
 
 
-def setup(maneuver, control_key) -> Case:
+@lru_cache(maxsize=8)
+def setup(maneuver: str, control_key: str, scale: float = 1.0) -> Setup:
     control, umax = CONTROLS[control_key]
     model = build_model(paper_1994(), 1, control)
     eq = find_equilibrium(model)
     lin = linearize(model, eq)
     changes, t_f, _ = MANEUVERS[maneuver]
+    changes = {k: scale * v for k, v in changes.items()}
     z_f = np.zeros(model.nx)
     for name, v in changes.items():
         z_f[model.state_names.index(name)] = v
-    Qb, R, S_f = maneuver_weights(model, eq.x, TERMINAL)
+    Qb, R, S_f = maneuver_weights(model, eq.x, TERMINAL_LIMITS)
     if maneuver == "radial_reel_in":
         R = 1e-2 * R  # a reel-in by thrust needs ~170 N at the end; the default 2 N Bryson scale would refuse to move
-    return Case(model, eq, lin, 1e-3 * Qb, R, S_f, z_f, t_f, ActuatorLimits.symmetric(umax), lqr(lin.A, lin.B, Qb, R).K)
+    return Setup(model, eq, lin, Qb, 1e-3 * Qb, R, S_f, z_f, changes, t_f, ActuatorLimits.symmetric(umax))
 
 
-def run_case(maneuver, control_key, controller, cfg):
-    """One controller on one maneuver: its law, the nonlinear closed loop, and the metrics measured on it."""
-    case = setup(maneuver, control_key)
-    spec = CONTROLLERS[controller]
-    rec = {"maneuver": maneuver, "control": control_key, "control_kind": case.model.control, "controller": controller,
-           "limits": dict(zip(case.model.input_names, case.limits.u_max)), "t_f_s": case.t_f, "active_constraints": []}
+def terminal_lq(s: Setup):
+    return finite_horizon_lq(s.lin.A, s.lin.B, s.Q, s.R, S_f=s.S_f, z_f=s.z_f, t_f=s.t_f, grid_step=s.t_f / 400)
+
+
+def ocp_spec(s: Setup, knobs, constraints, warm=None, z_f=None) -> OCPSpec:
+    """The OCP of one case: pre-stabilised (inner LQR gain), Radau collocation with a continuous piecewise-linear
+    correction (a held one kicks the fast attitude modes at every node: rate defects 26-54 %), warm-started from `warm`."""
+    opts = OCPOptions(integrator=knobs.ocp_integrator, degree=knobs.ocp_degree, substeps=knobs.ocp_substeps, control_hold="linear",
+                      max_iter=knobs.ocp_max_iter)
+    return OCPSpec(t_f=s.t_f, n_intervals=knobs.N, x0=s.eq.x, x_eq=s.eq.x, u_eq=s.eq.u, Q=s.Q, R=s.R, S_f=s.S_f,
+                   z_f=s.z_f if z_f is None else z_f, constraints=tuple(constraints), inner_gain="lqr", options=opts,
+                   state_scale=max_state_vector(s.model, s.eq.x), control_scale=max_control_vector(s.model), warm_start=warm)
+
+
+def warm_start(s: Setup, knobs, saturated: bool):
+    """The terminal-LQ closed loop (saturated when the OCP has limits) at the OCP's nodes, or None if it failed."""
+    law = TimeVaryingFeedback.from_lq(terminal_lq(s), s.eq, limits=s.limits if saturated else None)
+    tr = simulate(s.model, s.eq.x, s.t_f, law, t_eval=np.linspace(0.0, s.t_f, knobs.N + 1))
+    return (tr.x, tr.u_applied[:-1]) if tr.success else None  # None: the solver's own guess (x0, u_eq)
+
+
+def case_record(case: Case) -> dict:
+    """One controller on one maneuver: its law, the nonlinear closed loop, the metrics and the verdict."""
+    s = setup(case.maneuver, case.control, case.scale)
+    kind, lim, slack, aoa = CONTROLLERS[case.controller]
+    rec = {"maneuver": case.maneuver, "scale": case.scale, "control": case.control, "control_kind": s.model.control,
+           "controller": case.controller, "claims": {"limits": lim, "slack": slack, "angle_of_attack": aoa},
+           "changes": s.changes, "limits": dict(zip(s.model.input_names, s.limits.u_max)), "t_f_s": s.t_f, "active_constraints": []}
     t0 = time.perf_counter()
-    lq = finite_horizon_lq(case.lin.A, case.lin.B, case.Q, case.R, S_f=case.S_f, z_f=case.z_f, t_f=case.t_f, grid_step=case.t_f / 400)
-    fly = {"lq": fly_lq, "ocp": fly_ocp, "mpc": fly_mpc}[spec.kind]
-    traj, solver, active = fly(case, spec, lq, cfg, t0)
-    rec["active_constraints"] = active
+    traj, solver = {"lq": fly_lq, "ocp": fly_ocp, "mpc": fly_mpc}[kind](s, case, lim, slack, aoa)
     rec["solver"] = solver
+    rec["active_constraints"] = solver.pop("active", [])
+    rec["predicted_cost"] = solver.get("predicted_cost")
     rec["wall_time_s"] = time.perf_counter() - t0
-    rec["simulation_success"] = bool(traj is not None and traj.success)
-    rec["success"] = bool(solver["success"] and rec["simulation_success"])
-    if traj is not None and traj.success:
-        rec["metrics"] = metrics(case, traj, MANEUVERS[maneuver][0])
-    return rec, traj
+    rec["completed"] = bool(solver["success"] and traj is not None and traj.success)
+    if traj is not None and traj.t.size > 1:
+        rec["metrics"] = metrics(s, traj)
+        rec["cost"] = rec["metrics"]["cost"]
+        rec["figure"] = figure_data(s, traj)
+    rec["success"], rec["message"] = verdict(rec, solver, traj)
+    return rec
 
 
-def fly_lq(case: Case, spec: ControllerSpec, lq, cfg: Config, t0: float):
-    """The terminal LQ law, saturated in the simulation when `spec.limits`."""
-    law = TimeVaryingFeedback.from_lq(lq, case.eq, limits=case.limits if spec.limits else None)
+def verdict(rec: dict, solver: dict, traj) -> tuple[bool, str]:
+    """(success, message): completed, within its claims, on target, and (OCP) flown as predicted."""
+    if not solver["success"]:
+        return False, f"solver: {solver['message'] or solver['status']}"
+    if traj is None or not traj.success:
+        return False, f"simulation: {traj.message if traj is not None else 'not run'}"
+    m, why = rec["metrics"], []
+    for name, miss in m["final_miss"].items():
+        change = rec["changes"][name]
+        if abs(miss) > MISS_SHARE * abs(change):
+            show = (lambda v: f"{np.degrees(v):+.3f} deg") if name != "eps_1" else (lambda v: f"{v:+.1f} m")
+            why.append(f"missed {name} by {show(miss)} (allowed {show(MISS_SHARE * abs(change))[1:]})")
+    if rec["claims"]["limits"] and m["max_limit_share"] > 1 + CLAIM_TOL["limits"]:
+        why.append(f"input at {m['max_limit_share']:.3f} of its limit")
+    if rec["claims"]["slack"] and m["min_eps_m"] < -CLAIM_TOL["eps_m"]:
+        why.append(f"tether slack (min eps {m['min_eps_m']:.2f} m)")
+    if rec["claims"]["angle_of_attack"] and m["max_aero_angle_deg"] > np.degrees(AOA_LIMIT + CLAIM_TOL["aoa_rad"]):
+        why.append(f"|alpha| or |beta| reached {m['max_aero_angle_deg']:.1f} deg (bound {np.degrees(AOA_LIMIT):.0f} deg)")
+    if rec.get("predicted_cost") is not None:
+        ratio = rec["cost"] / rec["predicted_cost"]
+        rec["cost_over_predicted"] = ratio
+        if abs(ratio - 1) > COST_SHARE:
+            why.append(f"flown cost {rec['cost']:.4g} is {ratio:.2f} x the predicted {rec['predicted_cost']:.4g}")
+    return (not why), ("; ".join(why) if why else "met: on target, within its claims")
+
+
+def fly_lq(s: Setup, case: Case, lim: bool, slack: bool, aoa: bool):
+    """The terminal LQ law, saturated in the simulation when `lim`."""
+    t0 = time.perf_counter()
+    law = TimeVaryingFeedback.from_lq(terminal_lq(s), s.eq, limits=s.limits if lim else None)
     solver = {"success": True, "status": "n/a", "message": "", "solve_time_s": time.perf_counter() - t0}
-    return simulate(case.model, case.eq.x, case.t_f, law, dt_output=min(cfg.dt_output, case.t_f / 100)), solver, []
+    return simulate(s.model, s.eq.x, s.t_f, law, dt_output=min(case.dt_output, s.t_f / 100)), solver
 
 
-def fly_ocp(case: Case, spec: ControllerSpec, lq, cfg: Config, t0: float):
-    """The OCP (warm-started from the LQ closed loop), replayed on the nonlinear model with the LQR correcting around it."""
-    model, eq, t_f = case.model, case.eq, case.t_f
-    cons = ([ControlBounds(case.limits.u_min, case.limits.u_max)] if spec.limits else []) + ([TetherSlack(intermediate=True)] if spec.slack else [])
-    warm = simulate(model, eq.x, t_f, TimeVaryingFeedback.from_lq(lq, eq, limits=case.limits if cons else None), t_eval=np.linspace(0.0, t_f, cfg.N + 1))
-    spec_ocp = OCPSpec(t_f=t_f, N=cfg.N, x0=eq.x, x_eq=eq.x, u_eq=eq.u, Q=case.Q, R=case.R, S_f=case.S_f, z_f=case.z_f, constraints=tuple(cons),
-                       substeps=max(1, int(round(t_f / cfg.N / cfg.collocation_step_s))), state_scale=max_state_vector(model, eq.x),
-                       control_scale=max_control_vector(model), warm_start=(warm.x, warm.u_applied[:-1]) if warm.success else None,
-                       max_iter=cfg.ocp_max_iter)
-    res = solve_ocp(model, spec_ocp)
+def ocp_constraints(s: Setup, lim: bool, slack: bool, aoa: bool) -> list:
+    return (([ControlBounds(s.limits.u_min, s.limits.u_max)] if lim else []) + ([TetherSlack(intermediate=True)] if slack else [])
+            + ([AngleOfAttackBounds(AOA_LIMIT)] if aoa else []))
+
+
+def fly_ocp(s: Setup, case: Case, lim: bool, slack: bool, aoa: bool):
+    """The OCP, flown on the nonlinear model by a time-varying LQR along its own trajectory."""
+    cons = ocp_constraints(s, lim, slack, aoa)
+    spec = ocp_spec(s, case, cons, warm=warm_start(s, case, bool(cons)))
+    res = solve_ocp(s.model, spec)
     solver = {"success": res.success, "status": res.status, "message": res.message, "solve_time_s": res.solve_time,
-              "iterations": res.iterations, "predicted_cost": res.cost, "activity": res.activity}
-    active = [a["name"] for a in res.activity if a["n_active"] > 0]
+              "iterations": res.iterations, "predicted_cost": res.cost if res.success else None, "activity": res.activity,
+              "active": [a["name"] for a in res.activity if a["n_active"] > 0]}
     if not res.success:
-        return None, solver, active
-    law = TimeVaryingFeedback.tracking(res.trajectory, case.K_hold, eq.x, eq.u, limits=case.limits if spec.limits else None)
-    return simulate(model, eq.x, t_f, law, dt_output=min(5.0, t_f / 100)), solver, active
+        return None, solver
+    solver["interval_defects"] = defect_summary(s, spec, res)
+    limits = s.limits if lim else None
+    # the plan at 1 s: its own law (the inner gain and the planned correction, linear between nodes) from x0; it differs
+    # from the OCP's nodes by the interval defects only. The TVLQR then flies along it.
+    own = TimeVaryingFeedback(res.t, np.repeat(res.inner_gain[None], res.t.size, axis=0), res.correction, s.eq.x, s.eq.u, limits=limits)
+    plan = simulate(s.model, s.eq.x, s.t_f, own, dt_output=1.0)
+    if not plan.success:
+        solver.update(success=False, message=f"the plan flown by its own law failed: {plan.message}")
+        return None, solver
+    law = tvlqr(s.model, plan, s.Qb, s.R, limits=limits, u_hold="linear")
+    solver["tvlqr_build_s"] = law.build_time
+    return simulate(s.model, s.eq.x, s.t_f, law, dt_output=min(case.dt_output, s.t_f / 100)), solver
 
 
-def fly_mpc(case: Case, spec: ControllerSpec, lq, cfg: Config, t0: float):
-    """The shrinking-horizon linear MPC on the index of Eq. 20, re-solved every `cfg.mpc_dt`."""
-    model = case.model
-    x_min = np.full(model.nx, -np.inf)
-    if spec.slack:
-        x_min[model.idx_eps_all] = 0.0
-    limits = case.limits if spec.limits else ActuatorLimits.symmetric(np.full(model.nu, np.inf))
-    mpc = ShrinkingHorizonMPC(case.lin, case.Q, case.R, case.S_f, case.z_f, case.eq, case.t_f, cfg.mpc_dt, limits, x_min)
-    traj = simulate(model, case.eq.x, case.t_f, mpc, dt_output=min(cfg.dt_output, case.t_f / 100), limits=limits)
+def defect_summary(s: Setup, spec, res) -> dict:
+    """The worst one-interval defects of the plan, as shares of each state's excursion: attitude, rates, tether."""
+    d = interval_defects(s.model, spec, res)
+    names = s.model.state_names
+    att = [n for n in names if n in ("Phi", "Theta", "Psi")]
+    rates = [n for n in names if n in ("p", "q", "r")]
+    tether = [n for n in names if n not in att + rates]
+    return {group: float(max(d[n] for n in members)) for group, members in (("attitude", att), ("body_rates", rates), ("tether", tether))}
+
+
+def fly_mpc(s: Setup, case: Case, lim: bool, slack: bool, aoa: bool):
+    """The pre-stabilised shrinking-horizon MPC, inner loop every `mpc_dt` s, correction re-planned every block."""
+    x_min = np.full(s.model.nx, -np.inf)
+    if slack:
+        x_min[s.model.idx_eps_all] = 0.0
+    limits = s.limits if lim else ActuatorLimits.symmetric(np.full(s.model.nu, np.inf))
+    # the inner gain: the sampled LQR of Bryson's weights on the attitude and body rates (a stiff attitude loop) and the
+    # index's 1e-3 x Bryson on the tether (bench/mpc.py: 1e-3 x Bryson everywhere pitches fast_2deg at +-20 deg over
+    # within 110 s; Bryson everywhere misses maneuver_2 at +-10 deg by 0.37 deg)
+    Q_inner = s.Q.copy()
+    att = [s.model.state_names.index(n) for n in ("Phi", "Theta", "Psi", "p", "q", "r")]
+    Q_inner[att, att] = s.Qb[att, att]
+    block = max(1, int(round(s.t_f / case.mpc_dt / case.mpc_blocks)))
+    mpc = PrestabilisedMPC(s.lin, s.Q, s.R, s.S_f, s.z_f, s.eq, s.t_f, case.mpc_dt, limits, x_min, block=block, inner_weights=(Q_inner, s.R))
+    traj = simulate(s.model, s.eq.x, s.t_f, mpc, dt_output=min(case.dt_output, s.t_f / 100), limits=limits)
     steps = mpc.steps
-    solver = {"success": bool(steps and all(s.success for s in steps)), "status": ",".join(sorted({s.status for s in steps})),
-              "message": f"{sum(not s.success for s in steps)} of {len(steps)} steps not solved",
-              "solve_time_s": float(sum(s.solve_time for s in steps)), "median_step_s": float(np.median([s.solve_time for s in steps])),
-              "setup_time_s": mpc.setup_time}
-    return traj, solver, sorted({name for s in steps for name in mpc.active(s)})
+    bad = sum(not st.success for st in steps)
+    solver = {"success": bool(steps) and bad == 0, "status": ",".join(sorted({st.status for st in steps})),
+              "message": f"{bad} of {len(steps)} QPs not solved" if bad else "", "solve_time_s": float(sum(st.solve_time for st in steps)),
+              "median_step_s": float(np.median(mpc.cpu_times)) if mpc.cpu_times else None, "setup_time_s": mpc.setup_time,
+              "dt_s": case.mpc_dt, "block_s": block * case.mpc_dt, "active": sorted({n for st in steps for n in mpc.active(st)})}
+    return traj, solver
 
 
-def metrics(case: Case, traj, changes: dict) -> dict:
-    """Cost, miss, control use and the two constraints' violations on the nonlinear closed loop."""
-    model, eq = case.model, case.eq
+def metrics(s: Setup, traj) -> dict:
+    """Cost, miss, control use and the constraints' use on the nonlinear closed loop."""
+    model, eq = s.model, s.eq
     dx, du = traj.x - eq.x, traj.u_applied - eq.u
+    aero = np.max(np.abs(np.concatenate([traj.outputs["alpha"], traj.outputs["beta"]])))
     return {
-        "cost": quadratic_index(traj.t, dx, du, case.Q, case.R, case.S_f, case.z_f),
-        "final_miss": {n: float(dx[-1, model.state_names.index(n)] - v) for n, v in changes.items()},
+        "cost": quadratic_index(traj.t, dx, du, s.Q, s.R, s.S_f, s.z_f),
+        "final_miss": {n: float(dx[-1, model.state_names.index(n)] - v) for n, v in s.changes.items()},
         "max_abs_u": dict(zip(model.input_names, np.max(np.abs(traj.u_applied), axis=0))),
         "max_abs_u_commanded": dict(zip(model.input_names, np.max(np.abs(traj.u_commanded), axis=0))),
-        **constraint_metrics(traj, case.limits.u_max),
+        "max_limit_share": float(np.max(np.abs(traj.u_applied) / s.limits.u_max)),
+        "max_aero_angle_deg": float(np.degrees(aero)),
+        "t_end_s": float(traj.t[-1]),
+        **constraint_metrics(traj, s.limits.u_max),
     }
 
 
-def tables(summary: Summary) -> dict[str, str]:
-    s = summary.record
-    L = ["# Constraint ablation (nonlinear closed loop, faithful Table 1 preset, n = 1)", "",
-         "Miss: the largest final miss over the target states (deg for angles, m for stretch). Violations are amount x time: "
-         "slack in m s (eps < 0), limits in (commanded - bound) x s.", "",
-         "| maneuver | control | controller | success | cost | miss | max u | time at limit (s) | min eps (m) | min tension (N) | "
-         "slack viol. (m s) | limit viol. | solver time (s) | active |", "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    for c in s["cases"]:
-        m = c.get("metrics")
-        if not m:
-            L.append(f"| {c['maneuver']} | {c['control']} | {c['controller']} | no: {c['solver']['message'][:80]} | | | | | | | | | "
-                     f"{c['solver']['solve_time_s']:.1f} | |")
+def figure_data(s: Setup, traj, every: float = 10.0) -> dict:
+    """The few histories the figures plot, every `every` s (kept in the case cache, not in summary.json)."""
+    keep = np.unique(np.searchsorted(traj.t, np.arange(0.0, traj.t[-1] + 1e-9, every)).clip(0, traj.t.size - 1))
+    main_inputs = (0, 1) if s.model.control == "aero" else ((2,) if "eps_1" in s.changes else (0, 1))
+    return {"t": traj.t[keep].tolist(), "theta_1": traj.state("theta_1")[keep].tolist(), "phi_1": traj.state("phi_1")[keep].tolist(),
+            "eps_1": traj.state("eps_1")[keep].tolist(), "tension": traj.outputs["tensions"][keep, 0].tolist(),
+            "inputs": {s.model.input_names[i]: traj.u_applied[keep, i].tolist() for i in main_inputs}}
+
+
+def reach_record(r: Reach) -> dict:
+    """The largest diagonal change (theta_1 = phi_1 = a fraction of the maneuver's) that the limits allow.
+
+    Bisection on the fraction: each trial solves the maneuver's OCP with the limits and a hard terminal target on
+    theta_1 and phi_1. A converged trial is a feasible plan (a certificate); the smallest failed trial records
+    Ipopt's status and the infeasibility diagnosis (the binding constraint). Then the largest feasible version
+    flown is `reachable_fraction` of the certified fraction.
+    """
+    s1 = setup(r.maneuver, r.control)
+    trials, lo, hi = [], 0.0, 1.0
+    for k in range(r.bisections + 1):
+        frac = 1.0 if k == 0 else 0.5 * (lo + hi)
+        s = setup(r.maneuver, r.control, frac)
+        spec = ocp_spec(s, r, ocp_constraints(s, True, True, False) + [TerminalTarget(("theta_1", "phi_1"))], warm=warm_start(s, r, True))
+        res = solve_ocp(s.model, spec)
+        trials.append({"fraction": frac, "change_deg": frac * np.degrees(MANEUVERS[r.maneuver][0]["theta_1"]), "success": res.success,
+                       "status": res.status, "message": res.message, "iterations": res.iterations, "solve_time_s": res.solve_time})
+        if res.success:
+            lo = frac
+            if k == 0:
+                break
+        else:
+            hi = frac
+    flown = 1.0 if lo == 1.0 else float(np.floor(r.reachable_fraction * lo * 100) / 100)
+    first_fail = next((t for t in trials if not t["success"] and t["fraction"] == hi), None)
+    return {"maneuver": r.maneuver, "control": r.control, "t_f_s": s1.t_f, "reachable_fraction": lo, "unreached_fraction": hi,
+            "reachable_change_deg": lo * np.degrees(MANEUVERS[r.maneuver][0]["theta_1"]), "flown_scale": flown,
+            "binding": first_fail["message"] if first_fail else "", "trials": trials}
+
+
+def mpc_vs_lq(records: list[dict]) -> list[dict]:
+    """Per aero maneuver: the MPC's largest final miss against the saturated LQ law's (item 4 of issue 12)."""
+    out = []
+    for r in records:
+        if r["controller"] != "MPC limits+slack" or r["control_kind"] != "aero" or "metrics" not in r:
             continue
-        miss = max(m["final_miss"].items(), key=lambda kv: abs(kv[1]))
-        mv = f"{np.degrees(miss[1]):+.3f} deg" if miss[0] != "eps_1" else f"{miss[1]:+.1f} m"
-        umax = max(m["max_abs_u"].values())
-        ustr = f"{np.degrees(umax):.1f} deg" if c["control_kind"] == "aero" else f"{umax:.1f}"
-        L.append(f"| {c['maneuver']} | {c['control']} | {c['controller']} | {'yes' if c['success'] else 'no'} | {m['cost']:.4g} | {mv} | {ustr} | "
-                 f"{m['time_at_limit_s']:.0f} | {m['min_eps_m']:.1f} | {m['min_tension_N']:.2f} | {m['slack_violation_m_s']:.3g} | "
-                 f"{m['limit_violation_commanded_u_s']:.3g} | {c['solver']['solve_time_s']:.2f} | {', '.join(c['active_constraints']) or '-'} |")
-    return {"table.md": "\n".join(L) + "\n"}
-
-
-def figures(summary: Summary):
-    s, trajs = summary.record, summary.data
-    deg = np.degrees
-    for mv, ck in sorted({(a, b) for a, b, _ in trajs}):
-        panels = []
-        model_names = next(tr for (a, b, _), tr in trajs.items() if (a, b) == (mv, ck)).state_names
-        main = "eps_1" if mv == "radial_reel_in" else "theta_1"
-        for state, fn, label in ((main, (lambda v: v) if main == "eps_1" else deg, "eps_1 (m)" if main == "eps_1" else "theta_1 (deg)"),
-                                 ("phi_1", deg, "phi_1 (deg)")):
-            i = model_names.index(state)
-            panels.append(Panel([Curve(tr.t, fn(tr.x[:, i]), ct, "--" if ct.startswith("LQ") else "-") for (a, b, ct), tr in trajs.items()
-                                 if (a, b) == (mv, ck)], label, state))
-        if main == "eps_1":  # the radial move has no phi_1 motion: show the end of the reel-in, where the tether goes slack
-            i = model_names.index("eps_1")
-            t_f = MANEUVERS[mv][1]
-            panels[1] = Panel([Curve(tr.t[tr.t >= 0.8 * t_f], tr.x[tr.t >= 0.8 * t_f, i], ct, "--" if ct.startswith("LQ") else "-")
-                               for (a, b, ct), tr in trajs.items() if (a, b) == (mv, ck)],
-                              "eps_1 (m)", "eps_1 in the last 20 % (below 0 = slack tether)")
-        conv = deg if CONTROLS[ck][0] == "aero" else (lambda v: v)
-        panels.append(Panel([Curve(tr.t, conv(tr.u_applied[:, 0 if CONTROLS[ck][0] == "aero" else (2 if mv == "radial_reel_in" else 0)]), ct)
-                             for (a, b, ct), tr in trajs.items() if (a, b) == (mv, ck)],
-                            "delta_e (deg)" if CONTROLS[ck][0] == "aero" else ("Tz (N)" if mv == "radial_reel_in" else "Tx (N)"), "applied control"))
-        panels.append(Panel([Curve(tr.t, tr.outputs["tensions"][:, 0], ct) for (a, b, ct), tr in trajs.items() if (a, b) == (mv, ck)],
-                            "tension (N)", "tether tension (zero = slack)"))
-        yield f"{mv}_{ck}.png", time_histories(panels, f"{mv}, {ck}: key controllers on the nonlinear model", xlabel="time (s)", ncols=2, width=12)
-    yield "cost_and_miss.png", cost_and_miss_figure(s)
+        lq = next((q for q in records if q["controller"] == "LQ saturated" and (q["maneuver"], q["scale"], q["control"]) ==
+                   (r["maneuver"], r["scale"], r["control"]) and "metrics" in q), None)
+        if lq is not None:
+            out.append({"maneuver": r["maneuver"], "scale": r["scale"], "control": r["control"], "mpc_miss": case_miss(r), "lq_saturated_miss": case_miss(lq),
+                        "mpc_not_worse": case_miss(r) <= case_miss(lq) * (1 + 1e-6)})
+    return out
 
 
 def case_miss(c) -> float:
@@ -272,19 +410,100 @@ def case_miss(c) -> float:
     return max(abs(np.degrees(v)) if k != "eps_1" else abs(v) for k, v in c["metrics"]["final_miss"].items())
 
 
-def cost_and_miss_figure(s):
-    """Per maneuver and control set: the nonlinear closed-loop cost and final miss of each controller (log scales)."""
-    groups = sorted({(c["maneuver"], c["control"]) for c in s["cases"]}, key=lambda g: (list(MANEUVERS).index(g[0]), g[1]))
+def scale_tag(c) -> str:
+    """'' for the maneuver as specified, ' x0.72' for its scaled (largest feasible) version."""
+    return "" if c["scale"] == 1.0 else " x%.2f" % c["scale"]
+
+
+def group_name(c) -> str:
+    return f"{c['maneuver']}{scale_tag(c)}, {c['control']}"
+
+
+def tables(summary: Summary) -> dict[str, str]:
+    s = summary.record
+    L = ["# Constraint ablation (nonlinear closed loop, faithful Table 1 preset, n = 1)", "",
+         f"Success: completed, within its claims (limits, eps >= 0, |alpha|, |beta| <= {np.degrees(AOA_LIMIT):.0f} deg), every final miss "
+         f"within {MISS_SHARE:.0%} of the change, and (OCP) flown cost within {COST_SHARE:.0%} of the predicted. Miss: the largest final "
+         "miss (deg, or m for the stretch). Defects: the plan's worst one-interval defect, share of the excursion (attitude / rates / tether).", "",
+         "| maneuver | control | controller | completed | success | cost | predicted | miss | max u | time at limit (s) | min eps (m) | "
+         "max alpha/beta (deg) | defects (%) | solver (s) | active | message |", "|" + "---|" * 16]
+    for c in s["cases"]:
+        m, sv = c.get("metrics"), c["solver"]
+        pred = f"{c['predicted_cost']:.4g}" if c.get("predicted_cost") is not None else "-"
+        d = sv.get("interval_defects")
+        dstr = f"{100 * d['attitude']:.2g} / {100 * d['body_rates']:.2g} / {100 * d['tether']:.2g}" if d else "-"
+        if m:
+            miss = max(m["final_miss"].items(), key=lambda kv: abs(kv[1]))
+            mv = f"{np.degrees(miss[1]):+.3f} deg" if miss[0] != "eps_1" else f"{miss[1]:+.1f} m"
+            umax = max(m["max_abs_u"].values())
+            ustr = f"{np.degrees(umax):.1f} deg" if c["control_kind"] == "aero" else f"{umax:.1f}"
+            cells = [f"{m['cost']:.4g}", pred, mv, ustr, f"{m['time_at_limit_s']:.0f}", f"{m['min_eps_m']:.1f}", f"{m['max_aero_angle_deg']:.1f}"]
+        else:
+            cells = ["-", pred, "-", "-", "-", "-", "-"]
+        L.append(f"| {c['maneuver']}{scale_tag(c)} | {c['control']} | {c['controller']} | "
+                 f"{'yes' if c['completed'] else 'no'} | {'yes' if c['success'] else 'no'} | " + " | ".join(cells) +
+                 f" | {dstr} | {sv['solve_time_s']:.1f} | {', '.join(c['active_constraints']) or '-'} | {c['message'][:120]} |")
+    L += ["", "## Reachability (hard terminal target on theta_1 = phi_1, limits and eps >= 0)", "",
+          "| maneuver | control | reachable change (deg) | first unreached (deg) | flown version | binding (at the first unreached) |", "|---|---|---|---|---|---|"]
+    for r in s["reachability"]:
+        full = np.degrees(MANEUVERS[r["maneuver"]][0]["theta_1"])
+        L.append(f"| {r['maneuver']} | {r['control']} | {r['reachable_change_deg']:.3f} | {r['unreached_fraction'] * full:.3f} | "
+                 f"x{r['flown_scale']:.2f} ({r['flown_scale'] * full:.2f} deg) | {r['binding'][:160] or '-'} |")
+    return {"table.md": "\n".join(L) + "\n"}
+
+
+def figures(summary: Summary):
+    cases, figs = summary.record["cases"], summary.data["figures"]
+    groups = sorted({group_name(c) for c in cases}, key=lambda g: [group_name(c) for c in cases].index(g))
+    for g in groups:
+        members = [(c, figs[i]) for i, c in enumerate(cases) if group_name(c) == g and i in figs]
+        if members:
+            yield f"{g.replace(', ', '_').replace(' ', '_')}.png", group_figure(g, members)
+    yield "cost_and_miss.png", cost_and_miss_figure(cases)
+
+
+def group_figure(g: str, members):
+    c0 = members[0][0]
+    aero, radial = c0["control_kind"] == "aero", "eps_1" in c0["changes"]
+    show = [(c, f) for c, f in members if c["controller"] in ("LQ ideal", "LQ saturated", "OCP limits+slack", "OCP limits+slack+AoA", "MPC limits+slack")]
+    style = {"LQ ideal": ":", "LQ saturated": "--"}
     panels = []
-    for mv, ck in groups:
-        cs = [c for c in s["cases"] if (c["maneuver"], c["control"]) == (mv, ck)]
-        names = [c["controller"] for c in cs]
-        unit = "m" if mv == "radial_reel_in" else "deg"
-        panels.append(BarPanel(names, [c["metrics"]["cost"] if c.get("metrics") else np.nan for c in cs], "cost (Eq. 20 index)",
-                               f"{mv}, {ck}: cost", log=True))
-        panels.append(BarPanel(names, [case_miss(c) if c.get("metrics") else np.nan for c in cs], f"final miss ({unit})",
-                               f"{mv}, {ck}: miss", log=True))
-    return bar_grid(panels, "Constraint ablation: cost and final miss per case, nonlinear closed loop (no bar = failed)", ncols=4)
+    for state, label in ((("eps_1", "stretch eps_1 [m]"),) if radial else (("theta_1", "theta_1 [deg]"), ("phi_1", "phi_1 [deg]"))):
+        conv = (lambda v: np.asarray(v)) if state == "eps_1" else (lambda v: np.degrees(v))
+        x_eq = setup(c0["maneuver"], c0["control"], c0["scale"]).eq.x[setup(c0["maneuver"], c0["control"]).model.state_names.index(state)]
+        panels.append(Panel([Curve(np.array(f["t"]), conv(f[state]), c["controller"], style.get(c["controller"], "-")) for c, f in show],
+                            label, f"{state}: equilibrium + {'change' if state != 'eps_1' else 'reel-in'} (target dashed)",
+                            lines=((float(conv(x_eq + c0["changes"][state])), "target"),)))
+    for name in members[0][1]["inputs"]:
+        conv = np.degrees if aero else np.asarray
+        lim = c0["limits"][name]
+        panels.append(Panel([Curve(np.array(f["t"]), conv(f["inputs"][name]), c["controller"], style.get(c["controller"], "-")) for c, f in show],
+                            f"{name} [{'deg' if aero else ('N' if name.startswith('T') else 'N m')}]", f"applied {name} against its limits",
+                            lines=((float(conv(lim)), "limit"), (float(-conv(lim)), "-limit"))))
+    panels.append(Panel([Curve(np.array(f["t"]), np.array(f["tension"]), c["controller"], style.get(c["controller"], "-")) for c, f in show],
+                        "tension [N]", "tether tension (zero = slack)", lines=((0.0, "slack"),)))
+    return time_histories(panels, f"Constraint ablation, {g}: key controllers on the nonlinear model", xlabel="time [s]", ncols=2, width=14)
+
+
+def cost_and_miss_figure(cases):
+    """Heat table: the flown cost over the LQ ideal law's, per maneuver and controller; failures hatched with the reason."""
+    groups = list(dict.fromkeys(group_name(c) for c in cases))
+    ctrls = list(dict.fromkeys(c["controller"] for c in cases))
+    ratio, notes = np.full((len(groups), len(ctrls)), np.nan), [["" for _ in ctrls] for _ in groups]
+    for i, g in enumerate(groups):
+        ref = next((c for c in cases if group_name(c) == g and c["controller"] == "LQ ideal" and "metrics" in c), None)
+        for c in (c for c in cases if group_name(c) == g):
+            j = ctrls.index(c["controller"])
+            if "metrics" in c and ref is not None:
+                unit = "m" if "eps_1" in c["changes"] else "deg"
+                ratio[i, j] = c["metrics"]["cost"] / ref["metrics"]["cost"]
+                notes[i][j] = f"{ratio[i, j]:.3g}x\nmiss {case_miss(c):.2g} {unit}" + ("" if c["success"] else "\nFAILED")
+            else:
+                notes[i][j] = "FAILED\n" + c["message"][:18]
+            if "metrics" in c and not c["success"]:
+                ratio[i, j] = np.nan if not c["completed"] else ratio[i, j]
+    return ratio_table(groups, ctrls, ratio, notes, "Constraint ablation: flown cost / LQ ideal's cost (color), final miss; FAILED = goal not met",
+                       "flown cost / LQ ideal cost")
 
 
 if __name__ == "__main__":

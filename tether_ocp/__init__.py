@@ -14,10 +14,11 @@ from .finite_horizon import FiniteHorizonLQ, PolynomialTrackingLQ, finite_horizo
 from .linearization import LinearSystem, Mode, controllability, linearize, modal_analysis, simulate_linear
 from .lqr import LQRResult, bryson, lqr
 from .model import OUTPUT_NAMES, TetherModel, build_model
-from .ocp import ControlBounds, OCPResult, OCPSpec, TensionBounds, TerminalTarget, TetherSlack, solve_ocp
+from .ocp import AngleOfAttackBounds, ControlBounds, OCPResult, OCPSpec, TensionBounds, TerminalTarget, TetherSlack, interval_defects, solve_ocp
 from .params import AeroCoefficients, OrbitParams, SystemParams, TetherParams, VehicleParams, paper_1994, paper_1994_calibrated
 from .simulation import simulate
 from .trajectory import Trajectory
+from .tvlqr import tvlqr
 
 __all__ = [
     "__version__",
@@ -30,8 +31,9 @@ __all__ = [
     # control laws
     "lqr", "LQRResult", "bryson", "finite_horizon_lq", "FiniteHorizonLQ", "polynomial_tracking_lq", "PolynomialTrackingLQ",
     "solve_ocp", "OCPSpec", "OCPResult", "ControlBounds", "TetherSlack", "TensionBounds", "TerminalTarget",
+    "AngleOfAttackBounds", "interval_defects",
     # feedback, simulation, trajectories
-    "SampledController", "ActuatorLimits", "StateFeedback", "TimeVaryingFeedback", "simulate", "Trajectory",
+    "SampledController", "ActuatorLimits", "StateFeedback", "TimeVaryingFeedback", "simulate", "Trajectory", "tvlqr",
     # errors
     "TetherOCPError", "ParameterError", "ShapeError", "ControlDesignError", "SolverError",
 ]

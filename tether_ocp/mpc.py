@@ -136,6 +136,10 @@ def _reference_rows(name: str, value: ArrayLike, width: int, rows: int, eq: np.n
 class LinearMPC:
     """Receding-horizon linear MPC on the ZOH discretization of ``ẋ = A x + B u``, solved by OSQP.
 
+    The objective is the plain sum of the module docstring, with no ½ (the LQR convention of
+    :func:`tether_ocp.lqr`; OSQP's ``½zᵀHz + qᵀz`` form holds half of it internally, and
+    :attr:`MPCStep.cost` reports the sum itself).
+
     Parameters
     ----------
     A : array_like, shape (n, n)

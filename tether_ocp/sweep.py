@@ -94,7 +94,9 @@ class SweepResult:
     Attributes
     ----------
     records : list of dict
-        One record per case, in case order; a failed case's record has ``completed = False``.
+        One record per case, in case order; a case that raised has ``completed = False`` and ``error_type`` (a
+        study's own record may carry ``completed = False`` too, for a case that ran but did not finish its goal:
+        the runner tells them apart by ``error_type``).
     info : dict
         Backend, workers, numbers of cases computed, cached and failed, and compute times (s), for
         ``Summary(..., sweep=info)``.
@@ -106,12 +108,12 @@ class SweepResult:
     @property
     def completed(self) -> list[dict]:
         """The records of the cases that finished."""
-        return [r for r in self.records if r.get("completed", True) is not False]
+        return [r for r in self.records if "error_type" not in r]
 
     @property
     def failures(self) -> list[dict]:
         """The records of the cases that raised (``completed = False``, ``error_type``, ``error_message``, ``case``)."""
-        return [r for r in self.records if r.get("completed", True) is False]
+        return [r for r in self.records if "error_type" in r]
 
 
 def failed_cases(result: SweepResult) -> dict:
@@ -323,7 +325,7 @@ def run_cases(study: str, version: int | str, fn: Callable[[Any], dict], cases: 
     workers = _BACKENDS[options.backend](options, [tasks[i] for i in todo], todo, names, meter, finish) if todo else 0
     meter.close()
     info = {"backend": options.backend, "workers": workers, "cases": len(cases), "computed": len(times),
-            "from_cache": len(cases) - len(todo), "failed": sum(1 for r in records if r.get("completed") is False),
+            "from_cache": len(cases) - len(todo), "failed": sum(1 for r in records if "error_type" in r),
             "compute_time_s": round(sum(times), 2), "cached_compute_time_s": round(cached_time, 2)}
     return SweepResult(records, info)
 

@@ -8,6 +8,9 @@ transcription maps over the N intervals, and the numeric replay of the same disc
 * ``"collocation"``: `substeps` Gauss–Legendre collocation steps of `degree` points (A-stable, order
   2·degree, no numerical damping of the lightly damped pitch mode); the stage values are variables
   (lifted multiple shooting, algebraically direct collocation).
+* ``"radau"``: the same lifted scheme on Radau IIA points (the last point is the step's end; order
+  2·degree − 1, stiffly accurate and L-stable): the fast, well-damped modes of an inner-loop-stabilised
+  attitude (``OCPSpec.inner_gain``) are damped as they are in reality, not kept ringing, at long steps.
 * ``"exponential"``: exponential collocation (Hochbruck & Ostermann 2010): the linearization at the
   operating point is integrated exactly by phi-functions (:func:`tether_ocp.discretize.phi_functions`),
   only the remainder f - A (x - x_eq) is interpolated at the Gauss points; stage values lifted as above.
@@ -27,7 +30,7 @@ from ..linearization import LinearSystem
 from ..model import TetherModel
 from ..validation import as_int
 
-__all__ = ["rk4_step", "gauss_legendre", "exponential_collocation", "dynamics", "replay"]
+__all__ = ["rk4_step", "gauss_legendre", "radau_iia", "exponential_collocation", "dynamics", "replay"]
 
 
 def rk4_step(f, x, u, t, h, substeps):
@@ -80,12 +83,40 @@ def gauss_legendre(degree: int):
     and integral h sum_r B[r] g(Z_r) of a function g sampled at the points (B[0] = 0).
     """
     d = as_int("degree", degree, minimum=1, maximum=9)
-    tau = np.concatenate([[0.0], (np.polynomial.legendre.leggauss(d)[0] + 1.0) / 2.0])
+    return _lagrange_coefficients(np.concatenate([[0.0], (np.polynomial.legendre.leggauss(d)[0] + 1.0) / 2.0]))
+
+
+def radau_iia(degree: int):
+    """Radau IIA collocation coefficients on [0, 1]: the start point as node 0 and `degree` right Radau points (the last is 1).
+
+    Parameters
+    ----------
+    degree : int
+        Number of collocation points, 1..9 (order 2·degree − 1; degree 1 is implicit Euler).
+
+    Returns
+    -------
+    (tau (d,), C (d+1, d), D (d+1,), B (d+1,)) as in :func:`gauss_legendre`: D picks the last point, and B[1:]
+    are the Radau quadrature weights (exact for polynomials of degree 2·degree − 2), B[0] = 0.
+    """
+    d = as_int("degree", degree, minimum=1, maximum=9)
+    tau, C, D, B = _lagrange_coefficients(np.concatenate([[0.0], ca.collocation_points(d, "radau")]))
+    D[:] = 0.0
+    D[-1] = 1.0  # the last point is the step's end (exactly, not to round-off)
+    return tau, C, D, B
+
+
+def _lagrange_coefficients(tau):
+    """(tau[1:], C, D, B) of the Lagrange basis through the points `tau` (tau[0] = 0); B integrates through tau[1:] only."""
+    d = tau.size - 1
     C, D, B = np.zeros((d + 1, d)), np.zeros(d + 1), np.zeros(d + 1)
     for j in range(d + 1):
         others = np.delete(tau, j)
         p = np.poly1d(np.poly(others)) / np.prod(tau[j] - others)
-        D[j], C[j], B[j] = p(1.0), p.deriv()(tau[1:]), p.integ()(1.0)
+        D[j], C[j] = p(1.0), p.deriv()(tau[1:])
+    for j in range(1, d + 1):  # quadrature on the collocation points alone (Gauss: the same as through all d + 1)
+        others = np.delete(tau[1:], j - 1)
+        B[j] = (np.poly1d(np.poly(others)) / np.prod(tau[j] - others)).integ()(1.0)
     return tau[1:], C, D, B
 
 
@@ -156,25 +187,28 @@ def exponential_collocation(A, Dx, hs, tau):
     return E, W
 
 
-def _running(Q, R, xe, ue):
+def _running(Q, R, xe, ue, law=None):
+    """The integrand ½(δx − z_r)ᵀ Q (δx − z_r) + ½ δuᵀ R δu, δu = u − u_eq, or with an interval law (inner gain, linear
+    hold; :mod:`tether_ocp.ocp.inner`) δu = the applied input's deviation: the index on the total input."""
     Qd, Rd, xed, ued = ca.DM(Q), ca.DM(R), ca.DM(xe), ca.DM(ue)
 
     def running(x, u, zr):
-        dx, du = x - xed - zr, u - ued
+        dx = x - xed - zr
+        du = u - ued if law is None else law.du(x, u)
         return 0.5 * (ca.dot(dx, Qd @ dx) + ca.dot(du, Rd @ du))
     return running
 
 
-def _collocation_interval(f, nx, nu, opts, h, xe, ue, Q, R, Dx, dfdx):
+def _collocation_interval(f, nx, nu, opts, h, xe, ue, Q, R, Dx, dfdx, law=None):
     """(F, stage_solver, offsets) of the lifted integrators; see :func:`_interval`."""
     S, d = opts.substeps, opts.degree
     hs = h / S
-    tau, C, Dc, Bq = gauss_legendre(d)
+    tau, C, Dc, Bq = (radau_iia if opts.integrator == "radau" else gauss_legendre)(d)
     offsets = np.array([(i + tj) * hs for i in range(S) for tj in tau])
     n_in = offsets.size
     xs, us, ts = ca.SX.sym("x", nx), ca.SX.sym("u", nu), ca.SX.sym("t")
     xed, Dxd = ca.DM(xe), ca.DM(Dx)
-    running = _running(Q, R, xe, ue)
+    running = _running(Q, R, xe, ue, law)
     Zs, ZRs = ca.SX.sym("z", nx, n_in), ca.SX.sym("zr", nx, n_in)
     res, L, xa = [], 0, xs
     expo = opts.integrator == "exponential"
@@ -206,12 +240,12 @@ def _collocation_interval(f, nx, nu, opts, h, xe, ue, Q, R, Dx, dfdx):
     return F, stage_solver, offsets
 
 
-def _rk4_interval(f, nx, nu, opts, h, xe, ue, Q, R):
+def _rk4_interval(f, nx, nu, opts, h, xe, ue, Q, R, law=None):
     """(F, None, offsets) of RK4 shooting; see :func:`_interval`."""
     S = opts.substeps
     offsets = np.arange(1, S) * (h / S)
     xs, us, ts, zr = ca.SX.sym("x", nx), ca.SX.sym("u", nu), ca.SX.sym("t"), ca.SX.sym("zr", nx)
-    running = _running(Q, R, xe, ue)
+    running = _running(Q, R, xe, ue, law)
 
     def aug(z, u, t):
         return ca.vertcat(f(z[:nx], u, t), running(z[:nx], u, zr))
@@ -222,21 +256,25 @@ def _rk4_interval(f, nx, nu, opts, h, xe, ue, Q, R):
     return F, None, offsets
 
 
-def _interval(f, nx, nu, spec, xe, ue, Q, R, Dx, dfdx=None):
+def _interval(f, nx, nu, spec, xe, ue, Q, R, Dx, dfdx=None, law=None):
     """One shooting interval of `spec` (an OCPSpec or anything with ``t_f``, ``N`` and ``options``).
 
     Returns (F, stage_solver, interior offsets (s), Dx as DM). Collocation: F(x_k, Z (nx, n_in), u, t_k, z_r
     at the stage points) -> (x_end, running cost, scaled collocation residuals (nx, n_in)); stage_solver
     solves the residuals for Z given (x_k, u, t_k). RK4: F(x_k, u, t_k, z_r) -> (x_end, running cost,
     substep states (nx, S - 1)); stage_solver None. `dfdx` (x_eq, u_eq) -> df/dx is needed by the
-    exponential integrator (default: CasADi AD of `f`).
+    exponential integrator (default: CasADi AD of `f`). With an interval `law` (:class:`~tether_ocp.ocp.inner.InnerLaw`,
+    not the plain one) the arguments are the law's: f its f_a, x its (augmented) state, u its decision input, `xe`, `ue`
+    its operating values, Q padded to its states; the running cost is on the applied input.
     """
     opts, h = spec.options, spec.t_f / spec.N
+    if law is not None:
+        dfdx = None  # the Jacobian is the closed loop's (A - B K, augmented), by AD of f_a
     if opts.integrator == "rk4":
-        F, stage_solver, offsets = _rk4_interval(f, nx, nu, opts, h, xe, ue, Q, R)
+        F, stage_solver, offsets = _rk4_interval(f, nx, nu, opts, h, xe, ue, Q, R, law)
     else:
         jac = dfdx or (lambda xe_, ue_: _jacobian_at(f, nx, nu, xe_, ue_))
-        F, stage_solver, offsets = _collocation_interval(f, nx, nu, opts, h, xe, ue, Q, R, Dx, jac)
+        F, stage_solver, offsets = _collocation_interval(f, nx, nu, opts, h, xe, ue, Q, R, Dx, jac, law)
     return F, stage_solver, offsets, ca.DM(Dx)
 
 

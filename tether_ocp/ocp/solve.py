@@ -23,11 +23,43 @@ from ..errors import ParameterError, SolverError
 from ..linearization import LinearSystem
 from ..model import TetherModel
 from ..validation import as_matrix
+from .constraints import AngleOfAttackBounds
+from .inner import inner_law
 from .integrators import _interval, dynamics, replay
 from .spec import ConstraintReport, OCPResult, OCPSpec, check_spec
 from .transcription import _STRUCTURAL, Transcription, bound_conflicts, transcribe
 
-__all__ = ["solve_ocp", "integrate_controls"]
+__all__ = ["solve_ocp", "integrate_controls", "resolve_inner_gain"]
+
+
+def resolve_inner_gain(model: TetherModel | LinearSystem, spec: OCPSpec) -> np.ndarray | None:
+    """The inner gain K (nu, nx) of `spec` (SI), or None: ``"lqr"`` resolved to the LQR gain of the linearization at
+    (x_eq, u_eq) with Bryson's weights of :func:`tether_ocp.weights.maneuver_weights` (``lqr(A, B, Q_bryson, R).K``).
+
+    Parameters
+    ----------
+    model : TetherModel or LinearSystem
+        The dynamics ("lqr" needs a TetherModel: Bryson's bounds are the model's).
+    spec : OCPSpec
+        The problem (``inner_gain``, ``x_eq``, ``u_eq``).
+    """
+    K = spec.inner_gain
+    if not (isinstance(K, str) and K == "lqr"):
+        return K
+    if not isinstance(model, TetherModel):
+        raise ParameterError("`spec.inner_gain='lqr'` needs a TetherModel (Bryson's bounds); give a gain matrix for a LinearSystem.")
+    from ..lqr import lqr
+    from ..weights import maneuver_weights
+    A, B = (np.array(m_) for m_ in model.jacobians()(np.asarray(spec.x_eq, float), np.asarray(spec.u_eq, float), 0.0))
+    Qb, R, _ = maneuver_weights(model, np.asarray(spec.x_eq, float))
+    return np.asarray(lqr(A, B, Qb, R).K, float)
+
+
+def _aoa_function(model) -> ca.Function:
+    """(x, u, t) -> (alpha, beta) (rad) from the model's outputs."""
+    x, u, t = ca.SX.sym("x", model.nx), ca.SX.sym("u", model.nu), ca.SX.sym("t")
+    out = model.outputs(x=x, u=u, t=t)
+    return ca.Function("alpha_beta", [x, u, t], [ca.vertcat(out["alpha"], out["beta"])])
 
 
 def _ipopt_options(opts, verbose: bool) -> dict:
@@ -95,19 +127,24 @@ def _stage_guess(F, stage_solver, xw, uw, h, N, nx, n_in, stage_t):
     return zw
 
 
-def _warm_start(spec: OCPSpec, ue: np.ndarray):
-    if spec.warm_start is not None:
-        return (np.asarray(a, float) for a in spec.warm_start)
-    return np.tile(np.asarray(spec.x0, float), (spec.N + 1, 1)), np.tile(ue, (spec.N, 1))
+def _warm_start(spec: OCPSpec, tr: Transcription):
+    """(x (N+1, nx), decision inputs (N, nu)): with an interval law, the warm start's total inputs as corrections (and a
+    linear hold's correction states and rates)."""
+    if spec.warm_start is None:
+        xw, uw = np.tile(np.asarray(spec.x0, float), (spec.N + 1, 1)), np.tile(np.asarray(spec.u_eq, float), (spec.N, 1))
+    else:
+        xw, uw = (np.asarray(a, float) for a in spec.warm_start)
+    return (xw, uw) if tr.law is None else tr.law.to_decision(xw, uw, spec.t_f / spec.N)
 
 
 def _initial_guess(tr: Transcription, spec: OCPSpec, nx: int):
     """(w0 in the solver's order, warm-start x, warm-start u): nodes, controls and stage values, scaled and clipped to the bounds."""
     N, h, opts = spec.N, spec.t_f / spec.N, spec.options
-    xw, uw = _warm_start(spec, tr.ue)
-    zw = None
+    xw, uw = _warm_start(spec, tr)
+    zw, nx_m, nx = None, nx, tr.nX // (N + 1)  # the decision states: the model's, or augmented by a linear hold
     if opts.warm_start_replay:
-        xr, zr_, ok = replay(tr.F, tr.stage_solver, np.asarray(spec.x0, float), uw, h, N, nx, tr.n_in)
+        x0 = np.concatenate([np.asarray(spec.x0, float), xw[0, nx_m:]])
+        xr, zr_, ok = replay(tr.F, tr.stage_solver, x0, uw, h, N, nx, tr.n_in)
         if ok:
             xw, zw = xr, zr_
     w0 = [((xw - tr.xe) / tr.Dx).ravel(), ((uw - tr.ue) / tr.Du).ravel()]
@@ -246,27 +283,38 @@ def solve_ocp(model: TetherModel | LinearSystem, spec: OCPSpec, *, verbose: bool
     f, nx, nu, xnames, _, dfdx = dynamics(model)
     opts, N, h = spec.options, spec.N, spec.t_f / spec.N
     check_spec(spec, nx, nu, xnames, isinstance(model, TetherModel))
+    K = resolve_inner_gain(model, spec)
+    law = None if K is None and opts.control_hold == "zero" else inner_law(f, nx, nu, spec.x_eq, spec.u_eq, K, opts.control_hold)
     k_axial = model.params.tether.EA / np.asarray(model.sigma, float) if isinstance(model, TetherModel) else None
     t_build = time.perf_counter()
-    tr = transcribe(f, nx, nu, xnames, spec, k_axial, dfdx)
+    aoa = _aoa_function(model) if any(isinstance(c, AngleOfAttackBounds) for c in spec.constraints) else None
+    tr = transcribe(f, nx, nu, xnames, spec, k_axial, dfdx, law, aoa)
     if clash := bound_conflicts(tr, xnames):
         raise ParameterError(f"`spec.constraints`: {clash}")
     solver = _make_solver(tr, opts, verbose)
     w0, xw, uw = _initial_guess(tr, spec, nx)
     build_time = time.perf_counter() - t_build
     names, t_nodes = _names(model), np.arange(N + 1) * h
+    nxa = nx if law is None else law.nxa
+
+    def unpack(xa, v):  # (x, total u at the nodes, the inner law's fields of the result)
+        if law is None:
+            return xa, v, {}
+        x_, u_, c_ = law.from_decision(xa, v)
+        return x_, u_, dict(inner_gain=K, x_eq=law.xe, u_eq=law.ue, correction=c_, control_hold=opts.control_hold)
     t0 = time.perf_counter()
     try:
         sol = solver(x0=w0, lbx=tr.bounds.lo[tr.inv], ubx=tr.bounds.hi[tr.inv], lbg=tr.lbg[tr.row], ubg=tr.ubg[tr.row])
     except RuntimeError as err:  # CasADi raises on evaluation errors (NaN in the model) even with error_on_fail False
+        xw, uw, inner = unpack(xw, uw)
         return OCPResult(success=False, status="Evaluation_Error", message=f"{opts.solver} stopped: {str(err).splitlines()[-1][:300]}",
-                         iterations=-1, solve_time=time.perf_counter() - t0, t=t_nodes, x=xw, u=uw, cost=float("nan"),
-                         multipliers={}, reports=(), violations={}, timing={"build_s": build_time}, **names)
+                         iterations=-1, solve_time=time.perf_counter() - t0, t=t_nodes, x=xw, u=uw,
+                         cost=float("nan"), multipliers={}, reports=(), violations={}, timing={"build_s": build_time}, **names,
+                         **inner)
     wall = time.perf_counter() - t0
     stats = solver.stats()
     wv = np.array(sol["x"]).ravel()[tr.pos]
-    x = tr.xe + tr.Dx * wv[:tr.nX].reshape(N + 1, nx)
-    u = tr.ue + tr.Du * wv[tr.nX:tr.nX + tr.nU].reshape(N, nu)
+    x, u, inner = unpack(tr.xe + tr.Dx * wv[:tr.nX].reshape(N + 1, nxa), tr.ue + tr.Du * wv[tr.nX:tr.nX + tr.nU].reshape(N, nu))
     gv, lam = np.empty(tr.row.size), np.empty(tr.row.size)
     gv[tr.row], lam[tr.row] = np.array(sol["g"]).ravel(), np.array(sol["lam_g"]).ravel()
     multipliers, reports, violations = _report(tr, wv, gv, lam, np.array(sol["lam_x"]).ravel()[tr.pos])
@@ -275,9 +323,9 @@ def solve_ocp(model: TetherModel | LinearSystem, spec: OCPSpec, *, verbose: bool
     if not success and diagnose and spec.constraints and (status in ("Infeasible_Problem_Detected", "Restoration_Failed")
                                                           or status.startswith("fatrop_return_flag")):
         message, violations = _diagnose(model, spec, status, violations, message)
-    return OCPResult(success=success, status=status, message=message, iterations=iterations, solve_time=wall, t=t_nodes, x=x, u=u,
-                     cost=float(sol["f"]), multipliers=multipliers, reports=reports, violations=violations,
-                     timing=_timing(stats, opts, build_time), **names)
+    return OCPResult(success=success, status=status, message=message, iterations=iterations, solve_time=wall, t=t_nodes, x=x,
+                     u=u, cost=float(sol["f"]), multipliers=multipliers, reports=reports, violations=violations,
+                     timing=_timing(stats, opts, build_time), **names, **inner)
 
 
 def integrate_controls(model: TetherModel | LinearSystem, spec: OCPSpec, u) -> np.ndarray:
@@ -293,7 +341,8 @@ def integrate_controls(model: TetherModel | LinearSystem, spec: OCPSpec, u) -> n
     spec : OCPSpec
         The problem (x0, x_eq, u_eq, Q, R, scales and the integrator settings are used).
     u : array_like, shape (N, nu)
-        Controls, u[k] held on [t_k, t_{k+1}) (SI).
+        Controls, u[k] held on [t_k, t_{k+1}) (SI); with an inner gain the corrections c_k (the linear hold is
+        not supported here).
 
     Returns
     -------
@@ -308,9 +357,13 @@ def integrate_controls(model: TetherModel | LinearSystem, spec: OCPSpec, u) -> n
     f, nx, nu, xnames, _, dfdx = dynamics(model)
     check_spec(spec, nx, nu, xnames, isinstance(model, TetherModel))
     u = as_matrix("u", u, (spec.N, nu))
+    if spec.options.control_hold != "zero":
+        raise ParameterError("`integrate_controls` needs `spec.control_hold='zero'` (piecewise-constant controls or corrections).")
     Dx = np.ones(nx) if spec.state_scale is None else np.asarray(spec.state_scale, float)
-    F, stage_solver, offsets, _ = _interval(f, nx, nu, spec, np.asarray(spec.x_eq, float), np.asarray(spec.u_eq, float),
-                                            np.asarray(spec.Q, float), np.asarray(spec.R, float), Dx, dfdx)
+    xe, ue, K = np.asarray(spec.x_eq, float), np.asarray(spec.u_eq, float), resolve_inner_gain(model, spec)
+    law = None if K is None else inner_law(f, nx, nu, xe, ue, K, "zero")
+    F, stage_solver, offsets, _ = _interval(law.f_a if law else f, nx, nu, spec, xe, law.ve if law else ue,
+                                            np.asarray(spec.Q, float), np.asarray(spec.R, float), Dx, dfdx, law)
     x, _, ok = replay(F, stage_solver, np.asarray(spec.x0, float), u, spec.t_f / spec.N, spec.N, nx,
                       offsets.size if stage_solver is not None else 0)
     if not ok:

@@ -16,81 +16,14 @@ import numpy as np
 from ..errors import ParameterError, SolverError
 from ..trajectory import Trajectory
 from ._solver_options import check_solver_options
+from .constraints import AngleOfAttackBounds, Constraint, ControlBounds, TensionBounds, TerminalTarget, TetherSlack
 from ..validation import (as_bool, as_float, as_int, as_matrix, as_vector, check_bounds, check_choice, check_symmetric_pd,
                           check_symmetric_psd)
 
-__all__ = ["ControlBounds", "TetherSlack", "TensionBounds", "TerminalTarget", "Constraint", "OCPOptions", "OCPSpec",
-           "ConstraintReport", "OCPResult", "check_spec"]
+__all__ = ["ControlBounds", "TetherSlack", "TensionBounds", "TerminalTarget", "AngleOfAttackBounds", "Constraint", "OCPOptions",
+           "OCPSpec", "ConstraintReport", "OCPResult", "check_spec"]
 
 
-@dataclass(frozen=True)
-class ControlBounds:
-    """u_min <= u <= u_max on every interval. Name: "control_bounds".
-
-    Attributes
-    ----------
-    u_min, u_max : ndarray, shape (nu,)
-        Absolute input bounds (SI: rad for deflections, N for thrust, N m for torques); ±inf for none.
-    name : str
-        Name of the constraint in the reports.
-    """
-
-    u_min: np.ndarray
-    u_max: np.ndarray
-    name: str = "control_bounds"
-
-
-@dataclass(frozen=True)
-class TetherSlack:
-    """eps_j >= 0 on every segment at the nodes. Name: "slack".
-
-    Attributes
-    ----------
-    intermediate : bool
-        Also at the integrator's interior points: every collocation point (collocation and exponential
-        collocation) or every RK4 substep end (RK4), reported as ``name + "_intermediate"``.
-    name : str
-        Name of the constraint in the reports.
-    """
-
-    intermediate: bool = False
-    name: str = "slack"
-
-
-@dataclass(frozen=True)
-class TensionBounds:
-    """t_min <= EA eps_j / sigma_j <= t_max at the nodes (needs a TetherModel). Name: "tension".
-
-    Attributes
-    ----------
-    t_min, t_max : float
-        Tension bounds (N); t_max may be inf.
-    name : str
-        Name of the constraint in the reports.
-    """
-
-    t_min: float = 0.0
-    t_max: float = np.inf
-    name: str = "tension"
-
-
-@dataclass(frozen=True)
-class TerminalTarget:
-    """Hard terminal equality on the named states: x_N[name] = x_eq[name] + z_f[name]. Name: "terminal".
-
-    Attributes
-    ----------
-    states : tuple of str
-        State names (the model's).
-    name : str
-        Name of the constraint in the reports.
-    """
-
-    states: tuple[str, ...] = ("theta_1", "phi_1")
-    name: str = "terminal"
-
-
-Constraint = ControlBounds | TetherSlack | TensionBounds | TerminalTarget
 
 _GAUSS_NEWTON_REMOVED = ("`hessian='gauss-newton'` was removed: the objective-only Hessian cycles on this problem instead of "
                          "converging (README); use 'exact' or 'limited-memory'.")
@@ -102,9 +35,11 @@ class OCPOptions:
 
     Attributes
     ----------
-    integrator : {"collocation", "exponential", "rk4"}
-        "collocation" (lifted Gauss–Legendre, the default), "exponential" (exponential collocation, the
-        linearization integrated exactly) or "rk4" (explicit shooting map).
+    integrator : {"collocation", "radau", "exponential", "rk4"}
+        "collocation" (lifted Gauss–Legendre, the default), "radau" (lifted Radau IIA collocation: stiffly
+        accurate and L-stable, for a spec with an ``inner_gain``, whose fast well-damped attitude modes it
+        follows at long steps), "exponential" (exponential collocation, the linearization integrated
+        exactly) or "rk4" (explicit shooting map).
     substeps : int
         Integration steps per interval (collocation steps, or RK4 steps), >= 1.
     degree : int
@@ -130,6 +65,10 @@ class OCPOptions:
         from its warm-start node under its control, not chained), or "auto": "solve" for fatrop,
         "interpolate" for Ipopt. Measured on maneuver 1 at N = 50 / 100 / 200: fatrop 18 / 28 / (fails)
         iterations with "solve" against 19 / 45 / (fails); Ipopt 24 / 52 / 216 against 45 / 47 / 104.
+    control_hold : {"zero", "linear"}
+        How the decision input moves within an interval: "zero" (held: the input, or with an inner gain the
+        correction c) or "linear" (continuous and piecewise linear, a state driven by its rate held on each
+        interval: no jump at the nodes, so the fast modes of a pre-stabilised attitude are not excited there).
     warm_start_replay : bool
         False: the warm-start node states are used as given. True: the warm-start controls are replayed
         open loop from x0 through the OCP's own integrator (exact discretized dynamics); for controls already
@@ -137,7 +76,7 @@ class OCPOptions:
         (measured on maneuver 1: 118 Ipopt iterations with replay against 32 without).
     """
 
-    integrator: Literal["exponential", "collocation", "rk4"] = "collocation"
+    integrator: Literal["exponential", "collocation", "radau", "rk4"] = "collocation"
     substeps: int = 10
     degree: int = 3
     solver: Literal["ipopt", "fatrop"] = "ipopt"
@@ -149,14 +88,16 @@ class OCPOptions:
     fatrop_options: dict = field(default_factory=dict)
     stage_guess: Literal["auto", "interpolate", "solve"] = "auto"
     warm_start_replay: bool = False
+    control_hold: Literal["zero", "linear"] = "zero"
 
     def __post_init__(self) -> None:
         if self.hessian == "gauss-newton":
             raise ParameterError(_GAUSS_NEWTON_REMOVED)
-        check_choice("spec.integrator", self.integrator, ("exponential", "collocation", "rk4"))
+        check_choice("spec.integrator", self.integrator, ("exponential", "collocation", "radau", "rk4"))
         check_choice("spec.hessian", self.hessian, ("exact", "limited-memory"))
         check_choice("spec.solver", self.solver, ("ipopt", "fatrop"))
         check_choice("spec.stage_guess", self.stage_guess, ("auto", "interpolate", "solve"))
+        check_choice("spec.control_hold", self.control_hold, ("zero", "linear"))
         for name, lo, hi in (("substeps", 1, None), ("degree", 1, 9), ("max_iter", 0, None)):
             object.__setattr__(self, name, as_int(f"spec.{name}", getattr(self, name), minimum=lo, maximum=hi))
         object.__setattr__(self, "tol", as_float("spec.tol", self.tol, positive=True))
@@ -169,7 +110,7 @@ class OCPOptions:
             if not ca.has_nlpsol("fatrop"):
                 raise ParameterError(f"`spec.solver='fatrop'` needs CasADi's fatrop plugin, which this casadi {ca.__version__} lacks.")
             if self.integrator == "rk4":  # measured: fatrop ran for many minutes on the RK4 NLP
-                raise ParameterError("`spec.integrator` must be 'collocation' or 'exponential' with solver 'fatrop'; got 'rk4'.")
+                raise ParameterError("`spec.integrator` must be 'collocation', 'radau' or 'exponential' with solver 'fatrop'; got 'rk4'.")
             if self.hessian != "exact":
                 raise ParameterError(f"`spec.hessian` must be 'exact' with solver 'fatrop'; got {self.hessian!r}.")
         check_solver_options("ipopt", self.ipopt_options)  # a name or value the solver refuses: named now, not at solve time
@@ -186,6 +127,9 @@ class OCPSpec:
 
     minimize ½(δx_N − z_f)ᵀ S_f (δx_N − z_f) + ½ ∫ (δx − z_r)ᵀ Q (δx − z_r) + δuᵀ R δu dt, δx = x − x_eq, δu = u − u_eq,
     with u piecewise constant on N equal intervals of [0, t_f], x(0) = x0, and the `constraints`.
+    With an `inner_gain` K the attitude is pre-stabilised inside the OCP's dynamics: the decision variable
+    is the correction c, piecewise constant, and the applied input is u = u_eq − K (x − x_eq) + c (the
+    reparametrisation is exact in continuous time; the index is the same one, on the total u).
     How it is discretized and solved is `options`; the earlier keywords (``substeps``, ``integrator``,
     ``degree``, ``solver``, ``hessian``, ``jit``, ``max_iter``, ``tol``, ``ipopt_options``,
     ``fatrop_options``, ``stage_guess``, ``warm_start_replay``) are still accepted, fill `options`, and
@@ -195,8 +139,10 @@ class OCPSpec:
     ----------
     t_f : float
         Horizon (s), > 0.
+    n_intervals : int
+        Number of shooting intervals (Python or numpy integer), >= 1 (keyword and attribute).
     N : int
-        Number of shooting intervals (Python or numpy integer), >= 1.
+        The earlier name of `n_intervals`, still accepted as keyword (and positional) and attribute.
     x0 : ndarray, shape (nx,)
         Initial state (SI).
     x_eq : ndarray, shape (nx,)
@@ -213,8 +159,13 @@ class OCPSpec:
         Terminal target deviation (SI).
     z_r : callable or None
         t (s) -> (nx,) running reference deviation (SI), evaluated at the nodes (RK4) or the collocation points.
-    constraints : sequence of ControlBounds, TetherSlack, TensionBounds, TerminalTarget
-        The named constraints.
+    constraints : sequence of ControlBounds, TetherSlack, TensionBounds, TerminalTarget, AngleOfAttackBounds
+        The named constraints (ControlBounds bound the total u, at the nodes and collocation points when
+        there is an `inner_gain`).
+    inner_gain : ndarray, shape (nu, nx), "lqr" or None
+        Pre-stabilising gain K (SI, input unit per state unit) of u = u_eq − K (x − x_eq) + c; "lqr": the LQR
+        gain of the linearization at (x_eq, u_eq) with Bryson's weights of
+        :func:`tether_ocp.weights.maneuver_weights` (a TetherModel), or of ``bryson`` on unit scales; None: none.
     substeps, integrator, degree, solver, hessian, jit, max_iter, tol, ipopt_options, fatrop_options, stage_guess, warm_start_replay
         Earlier keywords of :class:`OCPOptions` (see there); when given they override `options`.
     state_scale : ndarray, shape (nx,), or None
@@ -222,7 +173,7 @@ class OCPSpec:
     control_scale : ndarray, shape (nu,), or None
         Typical input deviation sizes used to scale the variables (SI); None: ones.
     warm_start : tuple (x (N+1, nx), u (N, nu)) or None
-        Initial guess of the node states and controls (SI); None: x0 and u_eq.
+        Initial guess of the node states and the total controls at the nodes (SI); None: x0 and u_eq.
     options : OCPOptions or None
         Solver settings; None: the defaults.
     """
@@ -242,11 +193,16 @@ class OCPSpec:
     control_scale: np.ndarray | None = None
     warm_start: tuple[np.ndarray, np.ndarray] | None = None
     options: OCPOptions = field(default_factory=OCPOptions)
+    inner_gain: np.ndarray | str | None = None
 
-    def __init__(self, t_f, N, x0, x_eq, u_eq, Q, R, S_f, z_f, z_r=None, constraints=(), substeps=None, state_scale=None,
-                 control_scale=None, warm_start=None, warm_start_replay=None, max_iter=None, tol=None, hessian=None,
-                 integrator=None, degree=None, ipopt_options=None, solver=None, fatrop_options=None, jit=None,
-                 stage_guess=None, options=None):
+    def __init__(self, t_f, N=None, x0=None, x_eq=None, u_eq=None, Q=None, R=None, S_f=None, z_f=None, z_r=None, constraints=(),
+                 substeps=None, state_scale=None, control_scale=None, warm_start=None, warm_start_replay=None, max_iter=None, tol=None,
+                 hessian=None, integrator=None, degree=None, ipopt_options=None, solver=None, fatrop_options=None, jit=None,
+                 stage_guess=None, options=None, *, n_intervals=None, inner_gain=None):
+        N = _interval_count(N, n_intervals)
+        for name, v in (("x0", x0), ("x_eq", x_eq), ("u_eq", u_eq), ("Q", Q), ("R", R), ("S_f", S_f), ("z_f", z_f)):
+            if v is None:
+                raise ParameterError(f"`spec.{name}` is required; got None.")
         legacy = dict(substeps=substeps, warm_start_replay=warm_start_replay, max_iter=max_iter, tol=tol, hessian=hessian,
                       integrator=integrator, degree=degree, ipopt_options=ipopt_options, solver=solver,
                       fatrop_options=fatrop_options, jit=jit, stage_guess=stage_guess)
@@ -255,14 +211,44 @@ class OCPSpec:
         opts = replace(options or OCPOptions(), **{k: v for k, v in legacy.items() if v is not None})
         values = dict(t_f=as_float("spec.t_f", t_f, positive=True, unit="s"), N=as_int("spec.N", N, minimum=1), x0=x0,
                       x_eq=x_eq, u_eq=u_eq, Q=Q, R=R, S_f=S_f, z_f=z_f, z_r=z_r, constraints=tuple(constraints),
-                      state_scale=state_scale, control_scale=control_scale, warm_start=warm_start, options=opts)
+                      state_scale=state_scale, control_scale=control_scale, warm_start=warm_start, options=opts,
+                      inner_gain=_inner_gain(inner_gain))
         for k, v in values.items():
             object.__setattr__(self, k, v)
+
+    @property
+    def n_intervals(self) -> int:
+        """The number of shooting intervals (the documented name of ``N``)."""
+        return self.N
 
     def __getattr__(self, name):
         if name in _OPTION_NAMES:  # the earlier flat attributes: spec.integrator, spec.max_iter, ...
             return getattr(self.options, name)
         raise AttributeError(f"'OCPSpec' object has no attribute {name!r}")
+
+
+def _interval_count(N, n_intervals) -> int:
+    """`n_intervals`, or its alias `N` (both given: they must agree)."""
+    if N is None and n_intervals is None:
+        raise ParameterError("`spec.n_intervals` (or its alias `N`) is required; got None.")
+    n = as_int("spec.n_intervals", n_intervals, minimum=1) if n_intervals is not None else None
+    m = as_int("spec.N", N, minimum=1) if N is not None else None
+    if n is not None and m is not None and n != m:
+        raise ParameterError(f"`spec.n_intervals` and its alias `N` must agree when both are given; got {n} and {m}.")
+    return n if n is not None else m
+
+
+def _inner_gain(K):
+    """None, "lqr" or a finite float matrix (its shape is checked against the model in :func:`check_spec`)."""
+    if K is None or (isinstance(K, str) and K == "lqr"):
+        return K
+    if isinstance(K, str):
+        raise ParameterError(f"`spec.inner_gain` must be a gain matrix (nu, nx), 'lqr' or None; got {K!r}.")
+    K = np.atleast_2d(np.asarray(K, dtype=float)) if np.ndim(K) else np.asarray(K, dtype=float)
+    if K.ndim != 2 or not np.all(np.isfinite(K)):
+        raise ParameterError(f"`spec.inner_gain` must be a finite matrix of shape (nu, nx); got shape {K.shape}"
+                             f"{'' if np.all(np.isfinite(K)) else ' with NaN or inf'}.")
+    return K
 
 
 def control_bounds(c: ControlBounds, nu: int) -> tuple[np.ndarray, np.ndarray]:
@@ -306,9 +292,15 @@ def check_spec(spec: OCPSpec, nx: int, nu: int, state_names: Sequence[str], has_
             bad = [s for s in c.states if s not in state_names]
             if bad:
                 raise ParameterError(f"`TerminalTarget.states` must be state names; got {bad} (states: {list(state_names)}).")
+        elif isinstance(c, AngleOfAttackBounds):
+            as_float("AngleOfAttackBounds.limit", c.limit, positive=True, unit="rad")
+            if not has_segments:
+                raise ParameterError("`AngleOfAttackBounds` needs a TetherModel (its alpha and beta outputs).")
         elif not isinstance(c, TetherSlack):
-            raise ParameterError("`spec.constraints` items must be ControlBounds, TetherSlack, TensionBounds or TerminalTarget; "
-                                 f"got {type(c).__name__}.")
+            raise ParameterError("`spec.constraints` items must be ControlBounds, TetherSlack, TensionBounds, TerminalTarget or "
+                                 f"AngleOfAttackBounds; got {type(c).__name__}.")
+    if isinstance(spec.inner_gain, np.ndarray):
+        as_matrix("spec.inner_gain", spec.inner_gain, (nu, nx), complex_ok=False)
     if spec.warm_start is not None:
         xw, uw = spec.warm_start
         as_matrix("spec.warm_start[0] (x)", xw, (spec.N + 1, nx))
@@ -370,9 +362,11 @@ class OCPResult:
     x : ndarray, shape (N+1, nx)
         Node states (SI).
     u : ndarray, shape (N, nu)
-        Controls, u[k] held on [t_k, t_{k+1}) (SI).
+        Controls, u[k] held on [t_k, t_{k+1}) (SI); with an inner gain the total input at the node,
+        u_eq − K (x_k − x_eq) + c_k, which then varies over the interval with the state.
     cost : float
-        Optimal index value.
+        Optimal index value: the J of :class:`OCPSpec`, with its ½ factors (half the sum that
+        :func:`tether_ocp.lqr` and :class:`tether_ocp.mpc.LinearMPC` minimize for the same weights).
     multipliers : dict of str -> ndarray
         Each named constraint's multipliers (cost per SI unit of the constraint).
     reports : tuple of ConstraintReport
@@ -386,6 +380,15 @@ class OCPResult:
         The model's names, for :attr:`trajectory`.
     state_units, input_units : tuple of str
         The model's units (empty for a LinearSystem).
+    correction : ndarray, shape (N, nu) or (N+1, nu), or None
+        With an inner gain: the optimised correction c_k, held on [t_k, t_{k+1}) (SI), or with the linear hold its
+        node values (linear in between); with the linear hold and no gain the input at the nodes; else None.
+    control_hold : str
+        "zero" or "linear" (``OCPOptions.control_hold``).
+    inner_gain : ndarray, shape (nu, nx), or None
+        The inner gain K used (SI); None without one.
+    x_eq, u_eq : ndarray or None
+        The operating point of the inner law (SI).
     """
 
     success: bool
@@ -405,6 +408,33 @@ class OCPResult:
     input_names: tuple[str, ...] = ()
     state_units: tuple[str, ...] = ()
     input_units: tuple[str, ...] = ()
+    correction: np.ndarray | None = None
+    inner_gain: np.ndarray | None = None
+    x_eq: np.ndarray | None = None
+    u_eq: np.ndarray | None = None
+    control_hold: str = "zero"
+
+    def total_input(self, k: int, x, s: float = 0.0) -> np.ndarray:
+        """The plan's input on interval `k` at state `x`, `s` into the interval (SI): u[k] held, or with an inner gain
+        u_eq − K (x − x_eq) + c (c_k held, or with the linear hold interpolated between the nodes).
+
+        Parameters
+        ----------
+        k : int
+            Interval index, 0..N-1.
+        x : array_like, shape (nx,)
+            State (SI).
+        s : float
+            Time since the interval's start (s), in [0, t_{k+1} - t_k] (used by the linear hold).
+        """
+        c = self.correction
+        if c is not None and self.control_hold == "linear":
+            c = c[k] + (c[k + 1] - c[k]) * s / (self.t[k + 1] - self.t[k])
+        elif c is not None:
+            c = c[k]
+        if self.inner_gain is None:
+            return np.asarray(self.u[k] if c is None else c, float)
+        return self.u_eq + c - self.inner_gain @ (np.asarray(x, float) - self.x_eq)
 
     @property
     def activity(self) -> list[dict]:
@@ -418,8 +448,10 @@ class OCPResult:
 
     @property
     def trajectory(self) -> Trajectory:
-        """The node states and piecewise-constant controls as a :class:`~tether_ocp.trajectory.Trajectory` (last control row repeated)."""
+        """The node states and the controls at the nodes as a :class:`~tether_ocp.trajectory.Trajectory` (last control row repeated)."""
         u = np.vstack([self.u, self.u[-1:]]) if len(self.u) else np.zeros((len(self.t), len(self.input_names)))
+        if self.correction is not None and len(self.u):  # the last node: its state under the last interval's law
+            u[-1] = self.total_input(len(self.u) - 1, self.x[-1], self.t[-1] - self.t[-2])
         return Trajectory(self.t, self.x, u, self.state_names, self.input_names, self.state_units, self.input_units,
                           success=self.success, message=self.message or self.status, wall_time=self.solve_time,
                           info={"kind": "OCP", "status": self.status, "iterations": self.iterations, "cost": self.cost})

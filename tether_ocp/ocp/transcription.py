@@ -6,7 +6,9 @@ identity for Ipopt; stage by stage for fatrop's Riccati structure), the variable
 constraint groups that :mod:`tether_ocp.ocp.solve` reports on.
 
 Bounds on single variables (control bounds, slack, tension bounds at the nodes and at collocation
-points) are variable bounds, everything else constraint rows. Variables are scaled by the sizes in
+points) are variable bounds, everything else constraint rows. With an inner gain K the control variables
+are the corrections c, and the control bounds and the angle-of-attack bounds are rows on the total input
+u = u_eq − K (x − x_eq) + c at the interval starts and the collocation points (path constraints). Variables are scaled by the sizes in
 ``state_scale`` / ``control_scale``.
 """
 
@@ -19,6 +21,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from .integrators import _interval
+from .constraints import AngleOfAttackBounds
 from .spec import ControlBounds, OCPSpec, TensionBounds, TerminalTarget, TetherSlack, control_bounds
 
 __all__ = ["Transcription", "transcribe"]
@@ -87,7 +90,9 @@ class Transcription:
     n_in, nX, nU : int
         Interior points per interval; node and control variable counts.
     xe, ue, Dx, Du : ndarray
-        Operating point and scales (SI).
+        Operating point and scales of the decision variables (SI; the law's with an interval law).
+    law : InnerLaw or None
+        The interval law (inner gain, linear hold), or None (u held).
     """
 
     nlp: dict
@@ -108,6 +113,7 @@ class Transcription:
     ue: np.ndarray
     Dx: np.ndarray
     Du: np.ndarray
+    law: object = None
 
     @property
     def equality(self) -> list[bool]:
@@ -144,7 +150,21 @@ def _references(spec, nx, N, h, stage_t, colloc):
     return zr_nodes, zr_stage
 
 
-def transcribe(f, nx, nu, xnames, spec: OCPSpec, k_axial=None, dfdx=None) -> Transcription:
+def _problem_arrays(spec: OCPSpec, nx: int, nu: int, law):
+    """(xe, ue, Dx, Du, Q, R, S_f, z_f) of the decision variables: the user's, or padded to the law's augmented state."""
+    h = spec.t_f / spec.N
+    Dx = np.ones(nx) if spec.state_scale is None else np.asarray(spec.state_scale, float)
+    Du = np.ones(nu) if spec.control_scale is None else np.asarray(spec.control_scale, float)
+    Q, R, S_f, z_f = (np.asarray(a, float) for a in (spec.Q, spec.R, spec.S_f, spec.z_f))
+    if law is None:
+        return np.asarray(spec.x_eq, float), np.asarray(spec.u_eq, float), Dx, Du, Q, R, S_f, z_f
+    Dx, Du = law.scales(Dx, Du, h)
+    n = law.nxa - nx
+    pad = lambda M: np.pad(M, ((0, n), (0, n)))  # noqa: E731 (the correction states carry no state weight)
+    return law.xe_a, law.ve, Dx, Du, pad(Q), R, pad(S_f), np.pad(z_f, (0, n))
+
+
+def transcribe(f, nx, nu, xnames, spec: OCPSpec, k_axial=None, dfdx=None, law=None, aoa=None) -> Transcription:
     """The NLP of `spec` on the dynamics `f`.
 
     Parameters
@@ -161,18 +181,21 @@ def transcribe(f, nx, nu, xnames, spec: OCPSpec, k_axial=None, dfdx=None) -> Tra
         Axial stiffness per segment EA / sigma_j (N/m), for :class:`TensionBounds`.
     dfdx : callable or None
         (x_eq, u_eq) -> df/dx, for the exponential integrator.
+    law : InnerLaw or None
+        The interval law (:mod:`tether_ocp.ocp.inner`: inner gain, linear hold); None: u held (plain).
+    aoa : CasADi Function or None
+        (x, u, t) -> (alpha, beta) (rad), for :class:`AngleOfAttackBounds`.
     """
-    opts, N, h = spec.options, spec.N, spec.t_f / spec.N
-    xe, ue = np.asarray(spec.x_eq, float), np.asarray(spec.u_eq, float)
-    Dx = np.ones(nx) if spec.state_scale is None else np.asarray(spec.state_scale, float)
-    Du = np.ones(nu) if spec.control_scale is None else np.asarray(spec.control_scale, float)
-    Q, R, S_f, z_f = (np.asarray(a, float) for a in (spec.Q, spec.R, spec.S_f, spec.z_f))
+    opts, N, h, nx_m = spec.options, spec.N, spec.t_f / spec.N, nx
+    xe, ue, Dx, Du, Q, R, S_f, z_f = _problem_arrays(spec, nx, nu, law)
+    if law is not None:
+        f, nx = law.f_a, law.nxa
     colloc = opts.integrator != "rk4"  # lifted stage values
-    F, stage_solver, offsets, Dxd = _interval(f, nx, nu, spec, xe, ue, Q, R, Dx, dfdx)
+    F, stage_solver, offsets, Dxd = _interval(f, nx, nu, spec, xe, ue, Q, R, Dx, dfdx, law)
     n_in = offsets.size
     xed, ued = ca.DM(xe), ca.DM(ue)
     stage_t = (np.arange(N)[:, None] * h + offsets[None, :]).ravel()  # (N * n_in,)
-    zr_nodes, zr_stage = _references(spec, nx, N, h, stage_t, colloc)
+    zr_nodes, zr_stage = (np.pad(z, ((0, nx - nx_m), (0, 0))) for z in _references(spec, nx_m, N, h, stage_t, colloc))
     Fm = F.map(N)
     # scaled decision variables: nodes, controls, (collocation) stage values, in the logical order
     # [nodes, controls, stage values]; the solver's vector is a permutation of it (`pos`)
@@ -198,11 +221,13 @@ def transcribe(f, nx, nu, xnames, spec: OCPSpec, k_axial=None, dfdx=None) -> Tra
     rows.add("dynamics", (X[:, 1:] - Xn) / Dxd, 0.0, 0.0, np.repeat(np.arange(1, N + 1) * h, nx), np.repeat(np.arange(N), nx))
     if colloc:
         rows.add("collocation", RES, 0.0, 0.0, np.repeat(stage_t, nx), np.repeat(np.arange(N), nx * n_in))
-    rows.add("initial_state", (X[:, 0] - ca.DM(np.asarray(spec.x0, float))) / Dxd, 0.0, 0.0, np.zeros(nx), 0)
+    # the model's states start at x0; a linear hold's correction state starts free
+    rows.add("initial_state", (X[:nx_m, 0] - ca.DM(np.asarray(spec.x0, float))) / Dxd[:nx_m], 0.0, 0.0, np.zeros(nx_m), 0)
     bounds = _Bounds(nX + nU + nZ)
     ctx = dict(nx=nx, nu=nu, N=N, h=h, nX=nX, nU=nU, n_in=n_in, colloc=colloc, xe=xe, ue=ue, Dx=Dx, Du=Du, stage_t=stage_t,
                X=X, M=None if colloc else M, z_f=z_f, xnames=list(xnames), k_axial=k_axial, substeps=opts.substeps)
-    _user_constraints(spec, ctx, rows, bounds)
+    _user_constraints(spec, ctx, rows, bounds, law is not None)
+    _path_constraints(spec, dict(ctx, U=U, Z=Z if colloc else M, law=law, aoa=aoa, nx_m=nx_m, radau=opts.integrator == "radau"), rows)
     # constraint rows in the solver's order: interval by interval, the gap-closing rows x_{k+1} - F first, then
     # the interval's other rows (fatrop's stage structure; a stable sort keeps each group's own order). `row`
     # maps the solver's rows back to the named groups.
@@ -213,11 +238,39 @@ def transcribe(f, nx, nu, xnames, spec: OCPSpec, k_axial=None, dfdx=None) -> Tra
     nlp = {"x": w, "f": J, "g": ca.vertcat(*rows.g)[row.tolist()]}
     return Transcription(nlp=nlp, pos=pos, inv=inv, row=row, lbg=np.concatenate(rows.lbg), ubg=np.concatenate(rows.ubg),
                          groups=rows.groups, bounds=bounds, F=F, stage_solver=stage_solver if colloc else None, stage_t=stage_t,
-                         n_in=n_in, nX=nX, nU=nU, xe=xe, ue=ue, Dx=Dx, Du=Du)
+                         n_in=n_in, nX=nX, nU=nU, xe=xe, ue=ue, Dx=Dx, Du=Du, law=law)
 
 
-def _user_constraints(spec, c_, rows: _Groups, bounds: _Bounds) -> None:
-    """Add the spec's named constraints: variable bounds where they bound single variables, rows otherwise."""
+def _path_constraints(spec, c_, rows: _Groups) -> None:
+    """Rows on the applied input at the interval starts and interior points: the control bounds with an interval law, the
+    angle-of-attack bounds always. The end node too, unless Radau's last point is already the interval's end; the starts
+    after the first are left out when the input is continuous there (linear hold with Radau: they are the last points)."""
+    N, h, nu, law, nx_m = c_["N"], c_["h"], c_["nu"], c_["law"], c_["nx_m"]
+    X, U, Z = c_["X"], c_["U"], c_["Z"]
+    n_z = Z.shape[1] if Z is not None else 0
+    per = n_z // N if N else 0
+    Uz = ca.kron(U, ca.DM.ones(1, per)) if n_z else ca.DM(nu, 0)
+    n_starts = 1 if (law is not None and law.augmented and c_["radau"]) else N
+    pts_x, pts_u = ca.horzcat(X[:, :n_starts], Z) if n_z else X[:, :n_starts], ca.horzcat(U[:, :n_starts], Uz) if n_z else U[:, :n_starts]
+    t_pts = np.concatenate([np.arange(n_starts) * h, c_["stage_t"][:n_z] if c_["colloc"] else
+                            (np.arange(N)[:, None] * h + np.arange(1, per + 1)[None, :] * h / (per + 1)).ravel()])
+    stage = np.concatenate([np.arange(n_starts), np.repeat(np.arange(N), per)])
+    if not c_["radau"]:  # the end node under the last interval's control
+        pts_x, pts_u = ca.horzcat(pts_x, X[:, N]), ca.horzcat(pts_u, U[:, N - 1])
+        t_pts, stage = np.append(t_pts, N * h), np.append(stage, N)
+    applied = pts_u if law is None else law.applied(pts_x, pts_u)
+    for c in spec.constraints:
+        if isinstance(c, ControlBounds) and law is not None:
+            lo, hi = control_bounds(c, nu)
+            rows.add(c.name, applied, np.tile(lo, t_pts.size), np.tile(hi, t_pts.size), np.repeat(t_pts, nu), np.repeat(stage, nu))
+        elif isinstance(c, AngleOfAttackBounds):
+            ab = c_["aoa"].map(t_pts.size)(pts_x[:nx_m, :], applied, ca.DM(t_pts).T)
+            rows.add(c.name, ab, -c.limit, c.limit, np.repeat(t_pts, 2), np.repeat(stage, 2))
+
+
+def _user_constraints(spec, c_, rows: _Groups, bounds: _Bounds, inner: bool = False) -> None:
+    """Add the spec's named constraints: variable bounds where they bound single variables, rows otherwise (the control
+    bounds with an inner gain and the angle-of-attack bounds: :func:`_path_constraints`)."""
     nx, nu, N, h, nX, n_in, xe, Dx = (c_[k] for k in ("nx", "nu", "N", "h", "nX", "n_in", "xe", "Dx"))
     eps_idx = [i for i, n in enumerate(c_["xnames"]) if n.startswith("eps_")]
 
@@ -229,7 +282,7 @@ def _user_constraints(spec, c_, rows: _Groups, bounds: _Bounds) -> None:
     eps_stage = nX + c_["nU"] + node_idx(eps_idx, np.arange(N * n_in)) if c_["colloc"] else None
     eps_stage_times = np.repeat(c_["stage_t"], len(eps_idx))
     for c in spec.constraints:
-        if isinstance(c, ControlBounds):
+        if isinstance(c, ControlBounds) and not inner:
             lo, hi = control_bounds(c, nu)
             bounds.add(c.name, nX + np.arange(c_["nU"]), np.tile(lo, N), np.tile(hi, N), np.tile(c_["ue"], N), np.tile(c_["Du"], N),
                        np.repeat(np.arange(N) * h, nu))
