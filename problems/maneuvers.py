@@ -27,7 +27,7 @@ import numpy as np
 from tether_ocp import (StateFeedback, TimeVaryingFeedback, bryson, build_model, find_equilibrium, finite_horizon_lq, linearize, lqr,
                         paper_1994, paper_1994_calibrated, polynomial_tracking_lq, simulate)
 from tether_ocp.metrics import quadratic_index
-from tether_ocp.plotting import Curve, Panel, bar_chart, time_histories
+from tether_ocp.plotting import Curve, Panel, dot_rows, symbol, time_histories
 from tether_ocp.studies import Summary, SweepOptions, main
 from tether_ocp.sweep import failed_cases, run_cases
 from tether_ocp.weights import DEFAULT_CONTROL_LIMITS, TERMINAL_LIMITS, maneuver_weights, max_control_vector, max_state_vector, tether_weighted
@@ -94,7 +94,8 @@ def run(cfg: Config = Config(), options: SweepOptions = SweepOptions()) -> Summa
             trajs[(case.preset, case.maneuver, case.control, case.index)] = fig
     # --- the terminal index against the tracking index, case by case
     record = {"config": asdict(cfg), "maneuvers": {k: {"angle_change_deg": a, "t_f_s": tf} for k, (a, tf) in MANEUVERS.items()},
-              "terminal_tolerances": asdict(TERMINAL), "runs": runs, "terminal_vs_tracking": terminal_vs_tracking(runs), **failed_cases(sweep)}
+              "terminal_tolerances": asdict(TERMINAL), "runs": runs, "terminal_vs_tracking": terminal_vs_tracking(runs), **failed_cases(sweep),
+              "units": UNITS}
     return Summary(NAME, record, dict(trajs=trajs, config=cfg), started=started, sweep=sweep.info)
 
 
@@ -252,11 +253,21 @@ def tables(summary: Summary) -> dict[str, str]:
 
 
 #: The maneuver histories (cf. Figs. 12-17): state, unit conversion, y label, title.
-HISTORIES = (("theta_1", np.degrees, "theta_1 - theta_e (deg)", "in-plane (cf. Fig. 12)"), ("phi_1", np.degrees, "phi_1 (deg)", "out-of-plane (Fig. 13)"),
-             ("eps_1", lambda v: v / 1e3, "eps_1 - eps_e (km)", "tether longitudinal (Fig. 14)"),
-             ("Theta", np.degrees, "Theta - Theta_e (deg)", "pitch (Fig. 15)"), ("Psi", np.degrees, "Psi (deg)", "yaw (Fig. 16)"),
-             ("Phi", np.degrees, "Phi (deg)", "roll (Fig. 17)"))
+HISTORIES = (("theta_1", np.degrees, r"$\theta_1 - \theta_{1,e}$ [deg]", "in-plane angle (cf. Fig. 12)"),
+             ("phi_1", np.degrees, r"$\phi_1 - \phi_{1,e}$ [deg]", "out-of-plane angle (Fig. 13)"),
+             ("eps_1", lambda v: v / 1e3, r"$\varepsilon_1 - \varepsilon_{1,e}$ [km]", "tether stretch (Fig. 14)"),
+             ("Theta", np.degrees, r"$\Theta - \Theta_e$ [deg]", "pitch (Fig. 15)"), ("Psi", np.degrees, r"$\Psi - \Psi_e$ [deg]", "yaw (Fig. 16)"),
+             ("Phi", np.degrees, r"$\Phi - \Phi_e$ [deg]", "roll (Fig. 17)"))
 CONTROL_NAMES = {"aero": "aerodynamic", "thrust": "reaction"}
+#: Units of the summary's values whose keys do not name them ("<key>": every key of that dict; [] every element of a list).
+UNITS = {
+    "values keyed by an input name (peak_control, trim.u, trim.limits)": "rad (delta_e, delta_r, delta_a); N (Tx, Ty, Tz); N m (Tl, Tm, Tn)",
+    "terminal_vs_tracking[].terminal_peak_control, .tracking_peak_control": "the largest input: rad (aero) or N and N m (thrust)",
+    "weights.S_f_diag[], .Q_diag[], .R_diag[]": "1/(unit of the state or input)^2, states and inputs in the model's order (SI)",
+    "cost_nonlinear, design.predicted_cost_linear, terminal_vs_tracking[].terminal_cost, .tracking_cost": "1 (a weighted quadratic index)",
+    "terminal_tolerances": "as tether_ocp.weights.StateLimits: angles rad, rates rad/s, stretch m, stretch rate m/s",
+    "config.running_weight": "1 (factor)", "config.hold_time, config.dt_output, config.grid_step": "s",
+}
 
 
 def figures(summary: Summary):
@@ -267,21 +278,36 @@ def figures(summary: Summary):
             continue
         a, tf = MANEUVERS[mv]
         yield f"{mv}.png", time_histories(history_panels(terminal), f"{mv.replace('_', ' ').title()}: +{a:g} deg in-plane and out-of-plane "
-                                          f"in {tf:g} s (terminal LQ, nonlinear model; LQR hold about the trim after t_f)", xlabel="time (s)", ncols=2, width=12)
+                                          f"in {tf:g} s (terminal LQ, nonlinear model; LQR hold about the trim after $t_f$)", xlabel="time (s)", ncols=2, width=12)
+        ncols = len({c for _, c in terminal}) + any(c == "thrust" for _, c in terminal)  # aero: one panel, reaction: two
         yield f"{mv}_controls.png", time_histories(control_panels(terminal), f"Control activity during {mv.replace('_', ' ')} (cf. Fig. 18)",
-                                                   xlabel="time (s)", ncols=2, width=12)
+                                                   xlabel="time (s)", ncols=ncols, width=5.5 * ncols)
     # terminal vs tracking: histories of the last maneuver, first preset, and the summary chart
     mv, p = cfg.maneuvers[-1], cfg.presets[0]
     panels = index_panels({(c, ix): trajs[(p, mv, c, ix)] for c in cfg.controls for ix in ("terminal", "tracking") if (p, mv, c, ix) in trajs})
     if panels:
         yield "terminal_vs_tracking.png", time_histories(panels, f"Terminal-only (Eq. 20) vs tracking index, {mv.replace('_', ' ')}, {p} preset",
                                                          xlabel="time (s)", ncols=2, width=12)
-    comp = [c for c in summary["terminal_vs_tracking"] if "failed" not in c]
-    if comp:
-        cats = [f"{c['preset'][:4]} {c['maneuver'][-1]} {c['control']}" for c in comp]
-        yield "terminal_vs_tracking_miss.png", bar_chart(cats, {"terminal (Eq. 20)": [c["terminal_miss_deg"] for c in comp],
-                                                                "tracking": [c["tracking_miss_deg"] for c in comp]},
-                                                         "miss at t_f (deg)", "Final miss: terminal-only vs tracking index", log=True)
+    if summary["runs"]:
+        yield "terminal_vs_tracking_miss.png", miss_figure(summary["runs"])
+
+
+def miss_figure(runs: list[dict]):
+    """The miss at t_f of every case, terminal and tracking index side by side; a failed run marked with why."""
+    keys = sorted({(r["preset"], r["maneuver"], r["control"]) for r in runs})
+    by = {(r["preset"], r["maneuver"], r["control"], r["index"]): r for r in runs}
+    series, failures = {}, {}
+    for ix, name in (("terminal", "terminal-only index (Eq. 20)"), ("tracking", "tracking index")):
+        vals, why = [], []
+        for k in keys:
+            r = by.get((*k, ix))
+            ok = r is not None and "miss_at_t_f_deg" in r
+            vals.append(max(abs(r["miss_at_t_f_deg"]["theta_1"]), abs(r["miss_at_t_f_deg"]["phi_1"])) if ok else np.nan)
+            why.append("" if ok else "not run" if r is None else "failed: " + r["simulation_message"].split(";")[0].split(", ")[0])
+        series[name], failures[name] = vals, why
+    rows = [f"{p} preset, {mv.replace('_', ' ')}, {CONTROL_NAMES[c]}" for p, mv, c in keys]
+    return dot_rows(rows, series, r"miss at $t_f$: max(|$\theta_1$ miss|, |$\phi_1$ miss|) [deg]",
+                    "Final miss on the nonlinear model: terminal-only vs tracking index", failures, ylabel="preset, maneuver, control")
 
 
 def deviation(run: dict, state: str) -> np.ndarray:
@@ -296,12 +322,14 @@ def history_panels(terminal: dict) -> list[Panel]:
 
 
 def control_panels(terminal: dict) -> list[Panel]:
-    """One panel per (preset, control): every applied input (deflections in deg)."""
+    """Per (preset, control): the applied inputs, deflections in deg; reaction forces and torques on separate axes."""
     panels = []
     for (p, c), run in terminal.items():
-        conv = np.degrees if c == "aero" else (lambda v: v)
-        panels.append(Panel([Curve(np.asarray(run["t"]), conv(np.asarray(u)), n) for n, u in run["u_applied"].items()],
-                            "deflection (deg)" if c == "aero" else "thrust (N), torque (N m)", f"{p}: {CONTROL_NAMES[c]}"))
+        groups = ((("delta_e", "delta_r", "delta_a"), np.degrees, "deflection [deg]", ""),) if c == "aero" else \
+            ((("Tx", "Ty", "Tz"), lambda v: v, "force [N]", ": forces"), (("Tl", "Tm", "Tn"), lambda v: v, "torque [N m]", ": torques"))
+        for names, conv, ylabel, what in groups:
+            panels.append(Panel([Curve(np.asarray(run["t"]), conv(np.asarray(run["u_applied"][n])), symbol(n)) for n in names],
+                                ylabel, f"{p} preset, {CONTROL_NAMES[c]} control{what}"))
     return panels
 
 
@@ -309,8 +337,9 @@ def index_panels(runs: dict) -> list[Panel]:
     """theta_1 and phi_1 under the terminal (solid) and the tracking (dashed) index, per control."""
     if not runs:
         return []
-    return [Panel([Curve(np.asarray(run["t"]), np.degrees(deviation(run, state)), f"{c}, {ix} index", "-" if ix == "terminal" else "--")
-                   for (c, ix), run in runs.items()], f"{state} change (deg)", state) for state in ("theta_1", "phi_1")]
+    words = {"theta_1": "in-plane angle", "phi_1": "out-of-plane angle"}
+    return [Panel([Curve(np.asarray(run["t"]), np.degrees(deviation(run, state)), f"{CONTROL_NAMES[c]}, {ix} index", "-" if ix == "terminal" else "--")
+                   for (c, ix), run in runs.items()], f"change of {symbol(state)} [deg]", words[state]) for state in ("theta_1", "phi_1")]
 
 
 if __name__ == "__main__":

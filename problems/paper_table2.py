@@ -16,7 +16,7 @@ summary.json, table2.md, eigenvalue map and the uncontrolled histories.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, replace
+from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
@@ -32,6 +32,21 @@ from tether_ocp.studies import Progress, Summary, main
 
 NAME = "paper_table2"
 PAPER_NAMES = ("phi", "theta", "eps", "Phi", "Theta", "Psi", "v1", "v2", "v3", "p", "q", "r")
+ZOOM_S, ZOOM_DT = 120.0, 0.25  # s: the finely sampled first two minutes of the pitch panels' insets (the calibrated pitch period is 63 s)
+#: Units of the summary's values whose keys do not name them ("<key>": every key of that dict; [] every element of a list).
+UNITS = {
+    "A": "the paper's units: eps in km, v in km/s, angles rad, rates rad/s, time s (A_ij in [row]/s per [column])",
+    "B_aero": "the paper's units as A, per rad of deflection",
+    "eigenvalues[].re, eigenvalues[].im": "1/s and rad/s", "eigenvalue_comparison[].re, .im, .paper_re, .paper_im": "1/s and rad/s",
+    "eigenvalue_comparison[].rel_diff_re, .rel_diff_im": "1 (relative to the paper)", "residuals_vs_paper.<key>": "1 (relative)",
+    "controllability.<control>.measures[].pbh": "1 (PBH measure)", "paper.A": "as A", "paper.typos.<entry>": "as A",
+    "A_comparison[].paper, .faithful, .calibrated": "as A", "calibration.parameters.rho0_kg_m3": "kg/m^3",
+    "calibration.parameters.H_m, .h0_m": "m", "calibration.parameters.Cm_alpha": "1/rad", "calibration.residual, .residuals.<key>": "1 (relative)",
+    "alternatives.<case>.q_dot_Theta": "1/s^2", "alternatives.<case>.q_dot_q": "1/s", "alternatives.<case>.<mode>": "1/s and rad/s",
+    "linear_vs_nonlinear.<preset>.orbits": "orbits", "linear_vs_nonlinear.<preset>.max_difference_relative_to_excursion.<state>": "1 (ratio)",
+    "alternatives_density_ussa": "kg/m^3", "alternatives_scale_height_ussa": "m", "faithful_rms": "1 (RMS of relative residuals)",
+    "config.orbits": "orbits", "config.dt_output": "s",
+}
 
 
 @dataclass(frozen=True)
@@ -74,7 +89,7 @@ def run(cfg: Config = Config()) -> Summary:
         "A": A_f,
         "B_aero": B_f,
         "state_order": list(m_f.state_names),
-        "units": "A in the paper's units: eps in km, v in km/s, angles rad, rates rad/s, time s",
+        "units": UNITS,
         "eigenvalues": eigen_report(modes_f),
         "eigenvalue_comparison": modes_cmp_f,
         "eigenvalues_not_printed_in_paper": extra_f,
@@ -93,6 +108,7 @@ def run(cfg: Config = Config()) -> Summary:
         "alternatives_density_ussa": float(atm.density(h0)),
         "alternatives_scale_height_ussa": float(1e3 / np.log(atm.density(h0 - 500) / atm.density(h0 + 500))),
         "faithful_rms": rms(faithful_res),
+        "config": asdict(cfg),
     }
     return Summary(NAME, record, histories, started=started)
 
@@ -174,7 +190,9 @@ def linear_vs_nonlinear(m, eq, lin, cfg: Config) -> dict:
     tr = simulate(m, x0, t[-1], t_eval=t)
     xl = simulate_linear(lin, x0 - eq.x, t).x
     exc = np.max(np.abs(tr.x - eq.x), axis=0)
-    return dict(t=t, x=tr.x, x_lin=xl, period=m.params.orbit.period, model=m,
+    t_zoom = np.arange(0.0, ZOOM_S + 1e-9, ZOOM_DT)  # for the figures only: the ~18 s pitch period is shorter than dt_output
+    zoom = dict(t=t_zoom, x=simulate(m, x0, ZOOM_S, t_eval=t_zoom).x, x_lin=simulate_linear(lin, x0 - eq.x, t_zoom).x)
+    return dict(t=t, x=tr.x, x_lin=xl, period=m.params.orbit.period, model=m, zoom=zoom,
                 max_rel_diff={m.state_names[i]: float(np.max(np.abs(xl[:, i] - tr.x[:, i])) / exc[i]) for i in range(m.nx)})
 
 
@@ -289,15 +307,17 @@ def figures(summary: Summary):
                                              ("paper, Table 2", both(p_ev), "x")],
                                             "Eigenvalues of A, n = 1: faithful Table 1 vs calibrated vs the paper's Table 2", labels)
     for key, h in histories.items():
-        m, t, x, xl = h["model"], h["t"] / h["period"], h["x"], h["x_lin"]
+        m, t, x, xl, z = h["model"], h["t"] / h["period"], h["x"], h["x_lin"], h["zoom"]
 
-        def pair(i, fn):
+        def pair(i, fn, t=t, x=x, xl=xl):
             return [Curve(t, fn(x[:, i]), "nonlinear"), Curve(t, fn(xl[:, i]), "linear (exact A)", "--")]
 
-        deg, km = np.degrees, (lambda v: v / 1e3)
+        deg, km, pitch = np.degrees, (lambda v: v / 1e3), m.idx_euler.start + 1
         yield f"uncontrolled_{key}.png", time_histories(
-            [Panel(pair(m.idx_theta(1), deg), "theta_1 (deg)", "in-plane"), Panel(pair(m.idx_eps(1), km), "eps_1 (km)", "tether stretch"),
-             Panel(pair(m.idx_phi(1), deg), "phi_1 (deg)", "out-of-plane"), Panel(pair(m.idx_euler.start + 1, deg), "Theta (deg)", "pitch")],
+            [Panel(pair(m.idx_theta(1), deg), r"$\theta_1$ [deg]", "in-plane angle"), Panel(pair(m.idx_eps(1), km), r"$\varepsilon_1$ [km]", "tether stretch"),
+             Panel(pair(m.idx_phi(1), deg), r"$\phi_1$ [deg]", "out-of-plane angle"),
+             Panel(pair(pitch, deg), r"$\Theta$ [deg]", f"pitch (inset: the first {ZOOM_S:g} s, sampled every {ZOOM_DT:g} s)",
+                   inset=pair(pitch, deg, z["t"], z["x"], z["x_lin"]))],
             f"Uncontrolled motion after the paper's impulses, {key} preset: linear vs nonlinear (cf. Figs. 3-5)", ncols=2, width=12)
 
 

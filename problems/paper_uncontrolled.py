@@ -23,6 +23,7 @@ from tether_ocp.plotting import Curve, Panel, time_histories
 from tether_ocp.studies import Summary, main
 
 NAME = "paper_uncontrolled"
+ZOOM_S, ZOOM_DT = 60.0, 0.25  # s: the finely sampled first minute of the figures' insets
 
 
 @dataclass(frozen=True)
@@ -54,6 +55,9 @@ def run(cfg: Config = Config()) -> Summary:
     excursion = np.max(np.abs(traj.x - eq.x), axis=0)
     lin_err = np.max(np.abs(x_lin - traj.x), axis=0) / np.maximum(excursion, 1e-300)
     theta = np.degrees(traj.state("theta_1"))
+    # --- the first minute sampled finely, for the figures only (the pitch period, ~18 s, is shorter than dt_output)
+    t_zoom = np.arange(0.0, ZOOM_S + 1e-9, ZOOM_DT)
+    zoom = dict(t=t_zoom, x=simulate(model, x0, ZOOM_S, t_eval=t_zoom).x, x_lin=simulate_linear(lin, x0 - eq.x, t_zoom).x)
     record = {
         "config": cfg.__dict__,
         "equilibrium_success": eq.success,
@@ -62,8 +66,19 @@ def run(cfg: Config = Config()) -> Summary:
         "peak_deviation": dict(zip(model.state_names, excursion)),
         "linear_vs_nonlinear_max_difference_relative_to_excursion": dict(zip(model.state_names, lin_err)),
         "theta1_peak_to_peak_deg": {"first_orbit": float(np.ptp(theta[t <= period])), "last_quarter": float(np.ptp(theta[t >= 0.75 * t[-1]]))},
+        "units": units(model),
     }
-    return Summary(NAME, record, dict(t=t, x=traj.x, x_lin=x_lin, model=model, period=period), started=started)
+    return Summary(NAME, record, dict(t=t, x=traj.x, x_lin=x_lin, model=model, period=period, zoom=zoom), started=started)
+
+
+def units(model) -> dict:
+    """The units of the summary's values whose keys do not name them ([] = every element of a list)."""
+    return {"state_units": dict(zip(model.state_names, model.state_units)),
+            "peak_deviation.<state>": "the state's unit (state_units)",
+            "linear_vs_nonlinear_max_difference_relative_to_excursion.<state>": "1 (ratio)",
+            "theta1_peak_to_peak_deg.<key>": "deg",
+            "config.orbits": "orbits", "config.dt_output": "s", "config.theta_dot0": "rad/s", "config.phi_dot0": "rad/s",
+            "config.q0": "rad/s", "config.r0": "rad/s"}
 
 
 
@@ -74,17 +89,21 @@ def perturbed_state(model, x_eq, cfg: Config) -> np.ndarray:
 
 def figures(summary: Summary):
     d = summary.data
-    t, names = d["t"] / d["period"], d["model"].state_names
+    t, names, z = d["t"] / d["period"], d["model"].state_names, d["zoom"]
 
-    def panel(state, convert, ylabel):
+    def panel(state, convert, ylabel, inset=False):
         i = names.index(state)
-        return Panel([Curve(t, convert(d["x"][:, i]), "nonlinear"), Curve(t, convert(d["x_lin"][:, i]), "linear (exact A)", "--")], ylabel)
+        zoomed = [Curve(z["t"], convert(z["x"][:, i]), "nonlinear"), Curve(z["t"], convert(z["x_lin"][:, i]), "linear", "--")] if inset else ()
+        return Panel([Curve(t, convert(d["x"][:, i]), "nonlinear"), Curve(t, convert(d["x_lin"][:, i]), "linear (exact A)", "--")], ylabel,
+                     inset=zoomed, inset_xlabel="time [s]")
 
     deg, km = np.degrees, (lambda v: v / 1e3)
-    yield "in_plane.png", time_histories([panel("theta_1", deg, "theta_1 (deg)"), panel("eps_1", km, "eps_1 (km)")],
+    yield "in_plane.png", time_histories([panel("theta_1", deg, r"in-plane angle $\theta_1$ [deg]"), panel("eps_1", km, r"stretch $\varepsilon_1$ [km]")],
                                          "Uncontrolled in-plane motion after the paper's impulses (cf. Fig. 3)")
-    yield "out_of_plane.png", time_histories([panel("phi_1", deg, "phi_1 (deg)")], "Uncontrolled out-of-plane motion (cf. Fig. 4)")
-    yield "pitch.png", time_histories([panel("Theta", deg, "pitch Theta (deg)")], "Uncontrolled pitch motion of the vehicle (cf. Fig. 5)")
+    yield "out_of_plane.png", time_histories([panel("phi_1", deg, r"out-of-plane angle $\phi_1$ [deg]")], "Uncontrolled out-of-plane motion (cf. Fig. 4)")
+    yield "pitch.png", time_histories([panel("Theta", deg, r"pitch $\Theta$ [deg]", inset=True)],
+                                      f"Uncontrolled pitch motion of the vehicle (cf. Fig. 5)\ninset: the first {ZOOM_S:g} s, sampled every {ZOOM_DT:g} s "
+                                      f"(main plot: every {summary['config']['dt_output']:g} s)", width=9)
 
 
 if __name__ == "__main__":

@@ -29,7 +29,7 @@ from tether_ocp.lqr import bryson, lqr
 from tether_ocp.metrics import libration_decay, time_constants, trajectory_metrics
 from tether_ocp.paper_data import paper_perturbed_state
 from tether_ocp.perturbations import PAPER_STATION_KEEPING
-from tether_ocp.plotting import Axes, Curve, Panel, time_histories, xy_figure
+from tether_ocp.plotting import Axes, Curve, Panel, symbol, time_histories, xy_figure
 from tether_ocp.studies import Summary, SweepOptions, main
 from tether_ocp.sweep import failed_cases, run_cases
 from tether_ocp.weights import DEFAULT_CONTROL_LIMITS, StateLimits, max_control_vector, max_state_vector, tether_weighted
@@ -114,7 +114,7 @@ def run(cfg: Config = Config(), options: SweepOptions = SweepOptions()) -> Summa
               "state_limits": asdict(StateLimits()),
               "weights_choice": ("the paper gives no Q and R: Bryson's rule with the bounds of tether_ocp.weights, tether bounds divided by "
                                  f"tether_weight = {cfg.tether_weight:g} for the main runs; the sweep varies tether_weight"), "runs": runs,
-              "weight_sweep": points, "finding": finding(runs, points), **failed_cases(sweep)}
+              "weight_sweep": points, "finding": finding(runs, points), **failed_cases(sweep), "units": UNITS}
     periods = {p: PRESETS[p]().orbit.period for p in cfg.presets}
     return Summary(NAME, record, dict(trajs=trajs, periods=periods, presets=cfg.presets, saturation_deg=cfg.saturation_deg), started=started,
                    sweep=sweep.info)
@@ -250,15 +250,36 @@ def finding(runs, sweep) -> dict:
 
 #: The station-keeping histories (cf. Figs. 6, 7, 9, 10, 11): file, state, unit conversion, y label, title.
 HISTORIES = (
-    ("in_plane.png", "theta_1", np.degrees, "theta_1 - theta_e (deg)",
+    ("in_plane.png", "theta_1", np.degrees, r"$\theta_1 - \theta_{1,e}$ [deg]",
      "In-plane motion during station keeping (cf. Fig. 6); perturbed truth model (rotating atmosphere, i = 23.5 deg), "
      "design on still air / equatorial"),
-    ("out_of_plane.png", "phi_1", np.degrees, "phi_1 - phi_e (deg)", "Out-of-plane motion during station keeping (cf. Fig. 7)"),
-    ("pitch.png", "Theta", np.degrees, "Theta - Theta_e (deg)", "Pitch during station keeping (cf. Fig. 9)"),
-    ("yaw.png", "Psi", np.degrees, "Psi - Psi_e (deg)", "Yaw during station keeping (cf. Fig. 10)"),
-    ("tether_longitudinal.png", "eps_1", lambda v: v / 1e3, "eps_1 - eps_e (km)", "Tether longitudinal motion during station keeping (cf. Fig. 11)"),
+    ("out_of_plane.png", "phi_1", np.degrees, r"$\phi_1 - \phi_{1,e}$ [deg]", "Out-of-plane motion during station keeping (cf. Fig. 7)"),
+    ("pitch.png", "Theta", np.degrees, r"$\Theta - \Theta_e$ [deg]", "Pitch during station keeping (cf. Fig. 9)"),
+    ("yaw.png", "Psi", np.degrees, r"$\Psi - \Psi_e$ [deg]", "Yaw during station keeping (cf. Fig. 10)"),
+    ("tether_longitudinal.png", "eps_1", lambda v: v / 1e3, r"$\varepsilon_1 - \varepsilon_{1,e}$ [km]",
+     "Tether longitudinal motion during station keeping (cf. Fig. 11)"),
 )
 LAW_NAMES = {"none": "uncontrolled", "aero": "LQR, aerodynamic", "thrust": "LQR, reaction"}
+INPUT_WORDS = {"delta_e": "elevator", "delta_r": "rudder", "delta_a": "aileron", "Tx": "force x", "Ty": "force y", "Tz": "force z",
+               "Tl": "torque roll", "Tm": "torque pitch", "Tn": "torque yaw"}
+#: Units of the summary's values whose keys do not name them ("<key>": every key of that dict; [] every element of a list).
+UNITS = {
+    "state_units": {"theta_1": "rad", "phi_1": "rad", "eps_1": "m", "Phi": "rad", "Theta": "rad", "Psi": "rad", "v1_1": "m/s", "v2_1": "m/s",
+                    "v3_1": "m/s", "p": "rad/s", "q": "rad/s", "r": "rad/s"},
+    "input_units": {"delta_e": "rad", "delta_r": "rad", "delta_a": "rad", "Tx": "N", "Ty": "N", "Tz": "N", "Tl": "N m", "Tm": "N m", "Tn": "N m"},
+    "values keyed by a state name (peak_deviation, max_state, settling_band)": "the state's unit (state_units)",
+    "values keyed by an input name (peak_control, peak_control_commanded, peak_control_deviation, max_control, actuator_limits)":
+        "the input's unit (input_units)",
+    "default_control_limits.aero[], .thrust[]": "input_units, in the model's input order",
+    "state_limits": "tether_angle, attitude rad; tether_rate, body_rate rad/s; stretch m; stretch_rate m/s",
+    "control_effort": "integral of the sum of squared input deviations: rad^2 s (aero), N^2 s and (N m)^2 s summed (thrust)",
+    "closed_loop_eigenvalues[]": "re 1/s, im rad/s", "time_constants.max_real_part": "1/s",
+    "riccati_residual, Q_diag[], R_diag[]": "residual relative (1); Q and R in 1/(unit of the state or input)^2",
+    "ratios (libration_decay.*_ratio, transient_ratio, worst_ratio*, transient_decay.*_ratio)": "1",
+    "tether_weight, control_scale, config.tether_weight, config.control_scale, config.sweep_weights[]": "1 (factors)",
+    "n_failed_simulations, n_attitude_unbounded": "1 (count)", "truth_perturbations.density_scale, perturbations.density_scale": "1",
+    "config.orbits": "orbits", "config.dt_output": "s",
+}
 
 
 def figures(summary: Summary):
@@ -283,37 +304,65 @@ def history_panels(d: dict, state: str, convert, ylabel: str) -> list[Panel]:
 
 
 def control_activity(d: dict):
-    """The applied controls of both laws, per preset (cf. Fig. 8)."""
+    """The applied controls of both laws, per preset (cf. Fig. 8): deflections, forces and torques on their own axes, with the Bryson bounds."""
+    rows = (("aero", ("delta_e", "delta_r", "delta_a"), np.degrees, "deg", "deflection", 0, "aerodynamic control: surface deflections"),
+            ("thrust", ("Tx", "Ty", "Tz"), lambda v: v, "N", "force", 0, "reaction control: forces"),
+            ("thrust", ("Tl", "Tm", "Tn"), lambda v: v, "N m", "torque", 3, "reaction control: torques"))
     panels = []
-    for p in d["presets"]:
-        for ctrl, unit, conv in (("aero", "deg", np.degrees), ("thrust", "N, N m", lambda v: v)):
-            if (p, ctrl) not in d["trajs"]:
+    for ctrl, names, conv, unit, what, first, title in rows:  # row-major: one row per kind, one column per preset
+        for p in d["presets"]:
+            fig = d["trajs"].get((p, ctrl))
+            if fig is None:
                 continue
-            fig = d["trajs"][(p, ctrl)]
-            curves = [Curve(np.asarray(fig["t"]) / d["periods"][p], conv(np.asarray(u)), name) for name, u in fig["u_applied"].items()]
-            panels.append(Panel(curves, f"control ({unit})", f"{p}: {'aerodynamic' if ctrl == 'aero' else 'reaction'} control"))
-    return time_histories(panels, "Control activity during station keeping (cf. Fig. 8)", ncols=2, width=12)
+            t = np.asarray(fig["t"]) / d["periods"][p]
+            curves = [Curve(t, conv(np.asarray(fig["u_applied"][n])), f"{symbol(n)} ({INPUT_WORDS[n]})") for n in names]
+            bound = float(conv(DEFAULT_CONTROL_LIMITS[ctrl][first]))
+            lines = ((bound, f"$\\pm${bound:g} {unit}: Bryson bound" + (" (saturated run's limit)" if ctrl == "aero" else "")), (-bound, ""))
+            ylim = (-1.4 * bound, 1.4 * bound) if ctrl == "aero" else None  # the first-second spike would flatten the rest
+            panels.append(Panel(curves, f"{what} [{unit}]", f"{p} preset, {title}", lines=lines, ylim=ylim))
+    return time_histories(panels, "Control activity during station keeping (cf. Fig. 8), ideal actuators", ncols=len(d["presets"]),
+                          width=7 * len(d["presets"]))
+
+
+SWEEP_VARIANTS = (("aero", False, "aerodynamic, ideal", "C0"), ("aero", True, "aerodynamic, saturated", "C1"), ("thrust", False, "reaction", "C3"))
 
 
 def weight_tradeoff(sw: list[dict], d: dict):
-    """Slowest time constant and peak attitude against peak control over the weight sweep."""
-    axes = []
-    for ctrl, label, conv in (("aero", "peak commanded deflection (deg)", np.degrees), ("thrust", "peak thrust force (N)", lambda v: v)):
-        curves_tau, curves_att = [], []
-        for p, sat in [(p, sat) for p in d["presets"] for sat in ((None, d["saturation_deg"]) if ctrl == "aero" else (None,))]:
-            pts = [s for s in sw if s["preset"] == p and s["control"] == ctrl and s["peak_control"] and s["saturation_deg"] == sat]
+    """Over the weight sweep (x: the tether weight): speed, damping, attitude and control demand; failed runs marked."""
+    specs = {"tau": [], "ratio": [], "att": [], "u": []}
+    failed_y = {"ratio": 0.97, "att": 330.0, "u": 180.0}
+    for p, (mk, ls) in zip(d["presets"], (("o", "-"), ("s", "--"))):
+        for ctrl, sat, tag, color in SWEEP_VARIANTS:
+            pts = [s for s in sw if s["preset"] == p and s["control"] == ctrl and (s["saturation_deg"] is not None) == sat]
             if not pts:
                 continue
-            tag = f"{p}, saturated at {sat:g} deg" if sat else (f"{p}, ideal actuators" if ctrl == "aero" else p)
-            keys = ("delta_e", "delta_r", "delta_a") if ctrl == "aero" else ("Tx", "Ty", "Tz")
-            x = np.array([conv(max(s["peak_control_commanded"][k] for k in keys)) for s in pts])
-            curves_tau.append(Curve(x, np.array([s["slowest_time_constant_s"] / d["periods"][p] for s in pts]), tag, "o-"))
-            curves_att.append(Curve(x, np.array([s["peak_attitude_deg"] for s in pts]), tag, "s--"))
-        name = "aerodynamic" if ctrl == "aero" else "reaction"
-        axes.append(Axes(curves_tau, label, "slowest closed-loop time constant (orbits)", f"{name}: speed vs effort", logx=True, logy=True))
-        axes.append(Axes(curves_att, label, "peak attitude excursion (deg)", f"{name}: attitude cost", logx=True, logy=True))
-    return xy_figure(axes, "LQR weight trade-off: Bryson tether bounds divided by 0.25 ... 64 (points), nonlinear perturbed two-orbit runs",
-                     width=18, height=4.6)
+            w = np.array([s["tether_weight"] for s in pts])
+            label = f"{p}, {tag}"
+            if not sat:  # the design alone sets the time constant: saturation does not change it
+                specs["tau"].append(Curve(w, np.array([s["slowest_time_constant_s"] / d["periods"][p] for s in pts]), label, mk + ls, color))
+            ratio = [s["worst_ratio"] if s["worst_ratio"] is not None else np.nan for s in pts]
+            att = [s["peak_attitude_deg"] if s["peak_attitude_deg"] is not None else np.nan for s in pts]
+            dem = [max(s["peak_control_commanded"][k] / s["max_control"][k] for k in s["max_control"]) if s["peak_control_commanded"] else np.nan
+                   for s in pts]
+            for key, vals in (("ratio", ratio), ("att", att), ("u", dem)):
+                specs[key].append(Curve(w, np.array(vals, dtype=float), label, mk + ls, color))
+                bad = np.array([not s["simulation_success"] for s in pts])
+                if bad.any():
+                    specs[key].append(Curve(w[bad], np.full(bad.sum(), failed_y[key]), "simulation failed (drawn at the top, in its color)",
+                                            "x", color))
+    weights = sorted({s["tether_weight"] for s in sw})
+    common = dict(logx=True, xticks=weights)
+    xlabel = "tether weight w [–]"
+    axes = [Axes(specs["tau"], xlabel, "slowest time constant [orbits]", "speed: the design's slowest closed-loop mode", logy=True, **common),
+            Axes(specs["ratio"], xlabel, "transient ratio [–]", "damping: transient peak-to-peak, last quarter / first orbit",
+                 lines=((DAMPED_RATIO, f"damped: ratio <= {DAMPED_RATIO:.0%}"),), ylim=(0.0, 1.0), **common),
+            Axes(specs["att"], xlabel, "peak attitude excursion [deg]", "attitude cost (above 360 deg: tumbling)",
+                 lines=((MAX_ATTITUDE_DEG, f"attitude bound of the verdict ({MAX_ATTITUDE_DEG:g} deg)"),), logy=True, ylim=(1.0, 360.0), **common),
+            Axes(specs["u"], xlabel, "peak command / Bryson bound [–]", "control demand (largest over the inputs)",
+                 lines=((1.0, "the Bryson bound (aero: the saturation limit)"),), logy=True, ylim=(0.3, 200.0), **common)]
+    return xy_figure(axes, "LQR weight trade-off, nonlinear perturbed two-orbit runs: Bryson tether bounds divided by w\n"
+                     "faithful: circles, solid; calibrated: squares, dashed; aerodynamic ideal and saturated coincide until the "
+                     "surfaces saturate", width=14, height=10, ncols=2, shared_legend=True)
 
 
 if __name__ == "__main__":

@@ -31,6 +31,11 @@ VERSION = 1  # of converge_case's records: bump it when they change
 TRACKED = ("in-plane libration", "out-of-plane libration", "in-plane transverse 1", "out-of-plane transverse 1",
            "tether longitudinal", "pitch")
 
+#: Units of the summary's values whose keys do not name them ("<key>": every key of that dict; [] every element of a list).
+UNITS = {"config.n_values[], cases[].n_segments": "1 (segments)", "cases[].modes.<mode>": "re in 1/s, im in rad/s",
+         "cases[].difference_to_finest.<key>": "1 (relative to the finest n: vehicle x, or the mode's frequency)",
+         "cases[].n_unstable_modes": "1 (count)", "tether.drag_coefficient": "1"}
+
 
 @dataclass(frozen=True)
 class Config:
@@ -61,7 +66,7 @@ def run(cfg: Config = Config(), options: SweepOptions = SweepOptions()) -> Summa
     record = {"config": {"n_values": list(cfg.n_values)},
               "tether": {"linear_density_kg_m": tether.linear_density, "diameter_m": tether.diameter,
                          "drag_coefficient": tether.drag_coefficient, "EA_N": tether.EA, "length_m": tether.length},
-              "cases": cases, **failed_cases(sweep)}
+              "cases": cases, **failed_cases(sweep), "units": UNITS}
     return Summary(NAME, record, shapes, started=started, sweep=sweep.info)
 
 
@@ -131,14 +136,20 @@ def tables(summary: Summary) -> dict[str, str]:
 def figures(summary: Summary):
     s, shapes = summary.record, summary.data
     ok = [c for c in s["cases"] if "modes" in c]
-    ns = np.array([c["n_segments"] for c in ok], dtype=float)
+    finest = ok[-1]["n_segments"] if ok else 0
+    coarser = [c for c in ok if c["n_segments"] != finest]
+    ns = np.array([c["n_segments"] for c in coarser], dtype=float)
     shape_curves = [Curve(pts[0], pts[2], f"n = {n}", "o-" if n <= 10 else "-") for n, pts in shapes.items()]
-    mode_curves = [Curve(ns, np.array([c["modes"][lbl]["im"] if c["modes"].get(lbl) else np.nan for c in ok]), lbl, "o-")
-                   for lbl in TRACKED[:-1]]
+    err_curves = [Curve(ns, np.abs([c["difference_to_finest"]["vehicle_x_rel"] for c in coarser]), "vehicle position x", "o-", color="k")]
+    for lbl in TRACKED[:-1]:
+        err = np.abs([c["difference_to_finest"].get(lbl, np.nan) for c in coarser])
+        err_curves.append(Curve(ns, np.where(err > 0, err, np.nan), f"{lbl} frequency", "o-"))
     yield "convergence.png", xy_figure(
-        [Axes(shape_curves, "x, along track (km)", "z, radial (km)", "equilibrium shape of the tether (P at the origin)"),
-         Axes(mode_curves, "number of segments n", "frequency Im(lambda) (rad/s)", "lowest tether modes vs discretization", logx=True)],
-        "Massive, drag-carrying tether: convergence with the number of lumped masses")
+        [Axes(shape_curves, "along-track position x [km]", "radial position z [km]", "equilibrium shape of the tether (P at the origin)"),
+         Axes(err_curves, "number of tether segments n [–]", f"relative difference to n = {finest} [–]",
+              f"convergence: |value(n) - value({finest})| / |value({finest})|", logx=True, logy=True,
+              xticks=[float(n) for n in ns], legend="outside")],
+        "Massive, drag-carrying tether: convergence of the shape and the lowest modes with the number of lumped masses", width=15)
 
 
 if __name__ == "__main__":

@@ -383,7 +383,17 @@ def test_collocation_and_rk4_agree_on_the_linear_optimum():
     assert col.cost == pytest.approx(rk.cost, rel=2e-3)
 
 
+@pytest.mark.slow
 def test_tension_bounds_hold_and_are_reported():
+    _tension_bounds_case(N=40, substeps=4)
+
+
+def test_tension_bounds_hold_and_are_reported_on_a_coarse_grid():
+    # the quick sibling of the slow test (136-499 s on the shared machine): the same reel-in on 10 intervals
+    _tension_bounds_case(N=10, substeps=2)
+
+
+def _tension_bounds_case(N, substeps):
     # nonlinear model (TensionBounds needs the segment lengths): a 1 km reel-in by thrust in 400 s drops the
     # tension below 60 % of its equilibrium value unless bounded
     m, eq = model_and_equilibrium(1, "thrust")
@@ -392,11 +402,11 @@ def test_tension_bounds_hold_and_are_reported():
     z_f[m.idx_eps(1)] = -1000.0
     S_f = np.diag(1.0 / max_state_vector(m, eq.x, TERMINAL) ** 2)
     T_eq = m.params.tether.EA * eq.x[m.idx_eps(1)] / m.sigma[0]
-    spec = _spec(m, eq, 1e-3 * Qb, 1e-2 * R, S_f, z_f, 400.0, 40)
+    spec = _spec(m, eq, 1e-3 * Qb, 1e-2 * R, S_f, z_f, 400.0, N, substeps=substeps)
     free = solve_ocp(m, spec)
     t_min = 0.6 * T_eq
     assert free.success and (m.params.tether.EA * free.x[:, m.idx_eps(1)] / m.sigma[0]).min() < t_min
-    r = solve_ocp(m, _spec(m, eq, 1e-3 * Qb, 1e-2 * R, S_f, z_f, 400.0, 40, constraints=(TensionBounds(t_min=t_min),)))
+    r = solve_ocp(m, _spec(m, eq, 1e-3 * Qb, 1e-2 * R, S_f, z_f, 400.0, N, substeps=substeps, constraints=(TensionBounds(t_min=t_min),)))
     assert r.success, r.message
     tension = m.params.tether.EA * r.x[1:, m.idx_eps(1)] / m.sigma[0]
     assert tension.min() >= t_min * (1 - 1e-6) and r.cost >= free.cost

@@ -6,15 +6,13 @@ key), the figures (PNG) and the tables (Markdown), each written to a temporary f
 into place, so an interrupted run never leaves a half-written file and never destroys the previous
 result. The only module that writes files.
 
-Results are deterministic: everything that changes from run to run (wall times, versions) goes
-under the ``provenance`` key of the summary. A quick run (``--quick``) writes to
-``results/<name>-quick/``, never over the committed full results.
+Results are deterministic: what changes from run to run (commit, versions, time, wall time) goes under
+the ``provenance`` key. A quick run (``--quick``) writes to ``results/<name>-quick/``, never over the full results.
 
 A study whose cases run on the case runner (:mod:`tether_ocp.sweep`) takes a second argument,
 ``run(config, options)``: the :class:`SweepOptions` that :func:`main` builds from the command line
-(``--backend``, ``--workers``, ``--scheduler``, ``--fresh``), with the per-case cache in
-``results/<name>/cases/`` (``results/<name>-quick/cases/`` for a quick run). That folder survives
-:func:`write_results`; it is git-ignored.
+(``--backend``, ``--workers``, ``--scheduler``, ``--fresh``), with the per-case cache in ``results/<name>/cases/``
+(``results/<name>-quick/cases/`` for a quick run), which survives :func:`write_results` and is git-ignored.
 """
 
 from __future__ import annotations
@@ -25,12 +23,14 @@ import json
 import math
 import os
 import platform
+import shlex
 import shutil
+import subprocess
 import sys
 import tempfile
 import time
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -82,11 +82,15 @@ class Summary:
     def __contains__(self, key: str) -> bool:
         return key in self.record
 
-    def with_provenance(self) -> dict:
-        """The record with the ``provenance`` key (versions, machine, wall time, the case runner's report) last."""
-        prov = provenance(self.started)
-        if self.sweep is not None:
-            prov["sweep"] = self.sweep
+    def with_provenance(self, config_name: str | None = None, command: list[str] | None = None) -> dict:
+        """The record with the ``provenance`` key (:func:`provenance`; the case runner's report) last.
+
+        Parameters
+        ----------
+        config_name, command : str, list of str, optional
+            ``"quick"`` or ``"full"``; the command line (``sys.argv`` if None); dimensionless.
+        """
+        prov = {**provenance(self.started, config_name, command), **({"sweep": self.sweep} if self.sweep is not None else {})}
         return {**{k: v for k, v in self.record.items() if k != "provenance"}, "provenance": prov}
 
 
@@ -188,23 +192,15 @@ def to_jsonable(obj: Any, digits: int = 10) -> Any:
         return {"re": to_jsonable(float(obj.real), digits), "im": to_jsonable(float(obj.imag), digits)}
     if isinstance(obj, (float, np.floating)):
         x = float(obj)
-        if math.isnan(x):
-            return "nan"
-        if math.isinf(x):
-            return "inf" if x > 0 else "-inf"
-        return float(f"{x:.{digits}g}")
+        return ("nan" if math.isnan(x) else "inf" if x > 0 else "-inf") if not math.isfinite(x) else float(f"{x:.{digits}g}")
     return obj
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
 
 
 def _umask_mode(directory: bool = False) -> int:
     """The mode a new file (or folder) gets under the process's umask (mkstemp and mkdtemp would give 0600, 0700)."""
-    return (0o777 if directory else 0o666) & ~_umask()
+    mask = os.umask(0)
+    os.umask(mask)
+    return (0o777 if directory else 0o666) & ~mask
 
 
 def _fsync_dir(path: Path) -> None:
@@ -236,8 +232,7 @@ def write_json(path: Path, summary: dict) -> Path:
 
     Parameters
     ----------
-    path : Path
-    summary : dict
+    path, summary : Path, dict
     """
     _atomic_write(Path(path), (json.dumps(to_jsonable(summary), indent=2, sort_keys=False) + "\n").encode())
     return Path(path)
@@ -248,8 +243,7 @@ def write_text(path: Path, text: str) -> Path:
 
     Parameters
     ----------
-    path : Path
-    text : str
+    path, text : Path, str
     """
     _atomic_write(Path(path), text.encode())
     return Path(path)
@@ -260,8 +254,7 @@ def append_text(path: Path, text: str) -> Path:
 
     Parameters
     ----------
-    path : Path
-    text : str
+    path, text : Path, str
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -290,31 +283,45 @@ def save_figure(fig, path: Path, dpi: int = 130) -> Path:
     return Path(path)
 
 
-def provenance(started: float) -> dict:
-    """Versions, machine and the wall time since `started` (a ``time.perf_counter()`` value, s).
+def provenance(started: float, config_name: str | None = None, command: list[str] | None = None) -> dict:
+    """What made a result: git commit and dirty tree (files outside ``results/`` differing from it; ``"unknown"``
+    outside a git checkout), versions, machine, UTC time, command line, configuration and wall time.
 
     Parameters
     ----------
     started : float
         ``time.perf_counter()`` at the start of the run (s).
+    config_name, command : str, list of str, optional
+        ``"quick"`` or ``"full"`` (``"unknown"`` if None); the command line (``sys.argv`` if None); dimensionless.
 
     Returns
     -------
     dict
     """
-    from importlib.metadata import version
-
+    from datetime import datetime, timezone
+    from importlib.metadata import PackageNotFoundError, version
     from ._version import __version__
 
-    return {
-        "tether_ocp": __version__,
-        "casadi": version("casadi"),
-        "numpy": np.__version__,
-        "scipy": version("scipy"),
-        "python": sys.version.split()[0],
-        "machine": platform.machine(),
-        "wall_time_s": round(time.perf_counter() - started, 2),
-    }
+    versions = {}
+    for name in ("casadi", "numpy", "scipy", "osqp", "matplotlib"):
+        try:
+            versions[name] = version(name)
+        except PackageNotFoundError:  # an optional or vendored install
+            versions[name] = "not installed"
+    root, git = Path(__file__).resolve().parents[1], {"git_commit": "unknown", "git_dirty": "unknown"}
+    try:  # the checkout holding this package, if any
+        if Path(_git(root, "rev-parse", "--show-toplevel")).resolve() == root:
+            git = {"git_commit": _git(root, "rev-parse", "HEAD"), "git_dirty": bool(_git(root, "status", "--porcelain", "--", ".", ":(exclude)results"))}
+    except (OSError, subprocess.SubprocessError):
+        pass
+    return {"tether_ocp": __version__, **git, **versions, "python": sys.version.split()[0], "machine": platform.machine(),
+            "utc_time": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+            "command": " ".join(shlex.quote(a) for a in (sys.argv if command is None else command)),
+            "config_name": config_name or "unknown", "wall_time_s": round(time.perf_counter() - started, 2)}
+
+
+def _git(root: Path, *args: str) -> str:
+    return subprocess.run(["git", "-C", str(root), *args], capture_output=True, text=True, timeout=20, check=True).stdout.strip()
 
 
 class Progress:
@@ -367,15 +374,11 @@ def _serialise(summary: dict, figures, texts: dict[str, str] | None) -> dict[str
 def write_results(name: str, summary: dict, figures=(), texts: dict[str, str] | None = None, progress: Progress | None = None) -> Path:
     """Write one study's result set into ``results/<name>/``, whole or not at all.
 
-    Everything is serialised first (a summary that is not JSON-serialisable, or a figure that fails
-    to render, raises before any file is touched); the files are written into a fresh temporary
-    folder beside the target and fsynced, and the folder is swapped in by rename: the old set is
-    renamed aside, the new one into place, and the old one removed, so files of an earlier run never
-    mix with a new run's (a stale figure of a full run beside a quick run's summary). Files get the
-    umask's mode. Leftovers of an interrupted earlier write (``.<name>.new-*`` and ``.<name>.old-*``
-    folders) are cleared first; if a kill came between the two renames the old set is restored. The
-    case runner's cache (``cases/``) is not part of a result set: it moves from the old folder into
-    the new one.
+    Everything is serialised first (a bad summary or figure raises before any file is touched); the files go
+    into a fresh temporary folder beside the target, fsynced, swapped in by rename (old set aside, new one in,
+    old one removed), so an earlier run's files never mix with a new run's. Files get the umask's mode.
+    Leftovers of an interrupted write (``.<name>.new-*``, ``.<name>.old-*``) are cleared first, the old set
+    restored if a kill came between the renames. The case cache (``cases/``) moves from the old set to the new.
 
     Parameters
     ----------
@@ -447,11 +450,9 @@ def main(study: str, run: Callable[..., Summary], config: Any, quick: Any, *,
          argv: list[str] | None = None) -> Summary:
     """The command line every study shares: ``python problems/<study>.py [--quick] [--backend B] [--workers K] [--scheduler ADDR] [--fresh]``.
 
-    Runs ``run(config)`` (or ``run(quick)`` with ``--quick``) and writes ``results/<study>/``
-    (``results/<study>-quick/`` for a quick run): ``summary.json`` with provenance, the figures of
-    ``figures(summary)`` and the tables of ``tables(summary)``. A `run` with a second parameter
-    ``options`` gets the :class:`SweepOptions` of the command line, its cache in the results folder;
-    the other studies ignore ``--backend``, ``--workers``, ``--scheduler`` and ``--fresh`` (with a note).
+    Runs ``run(config)`` (``run(quick)`` with ``--quick``) and writes ``results/<study>/`` (``-quick/``): ``summary.json``
+    with :func:`provenance`, ``figures(summary)`` and ``tables(summary)``. A `run` with a parameter ``options`` gets
+    the :class:`SweepOptions` of the command line; other studies ignore the case runner's flags (with a note).
 
     Parameters
     ----------
@@ -485,14 +486,14 @@ def main(study: str, run: Callable[..., Summary], config: Any, quick: Any, *,
         options = SweepOptions(args.backend, args.workers, args.scheduler, args.fresh, cache=name)
     except ParameterError as err:
         parser.error(str(err))
-    cfg = quick if args.quick else config
-    prog = Progress(study)
+    cfg, prog, started = (quick if args.quick else config), Progress(study), time.perf_counter()
     if "options" in inspect.signature(run).parameters:
         summary = run(cfg, options=options)
     else:
         if options != SweepOptions(cache=name):
             prog.note("this study does not run on the case runner: --backend, --workers, --scheduler and --fresh are ignored")
         summary = run(cfg)
-    write_results(name, summary.with_provenance(), figures(summary) if figures is not None else (),
-                  tables(summary) if tables is not None else None, prog)
+    summary = replace(summary, started=summary.started or started)  # a run that did not start the clock: main's
+    record = summary.with_provenance("quick" if args.quick else "full", sys.argv if argv is None else [f"problems/{study}.py", *argv])
+    write_results(name, record, figures(summary) if figures is not None else (), tables(summary) if tables is not None else None, prog)
     return summary
