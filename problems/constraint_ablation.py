@@ -1,33 +1,27 @@
 """Constraint ablation: what the deflection limits and eps >= 0 cost, and what a constrained OCP or MPC recovers.
 
-Question: the paper states two constraints and then sets them aside: a tether cannot push (eps_j >= 0) and
-control surfaces and thrusters have limits. On the nonlinear model, how do the unconstrained terminal LQ law
-(ideal actuators, and saturated in the simulation), the OCP (Ipopt) without constraints, with the limits,
-with the slack constraint, with both, with both and a stall-safe angle-of-attack bound, and a pre-stabilised
-shrinking-horizon MPC (OSQP) compare? Where the limits make a maneuver impossible, how far can it go?
+Question: the paper states two constraints and sets them aside: a tether cannot push (eps_j >= 0) and control
+surfaces and thrusters have limits. On the nonlinear model, how do the terminal LQ law (ideal, and saturated),
+the OCP without constraints, with the limits, with eps >= 0, with both, with both and a stall-safe angle-of-attack
+bound, and a pre-stabilised shrinking-horizon MPC compare? Where the limits make a maneuver impossible, how far
+can it go?
 
-Setup: faithful Table 1 preset, n = 1, the index of Eq. 20 with the maneuvers study's weights (1e-3 x Bryson
-Q, Bryson R, S_f from weights.TERMINAL_LIMITS). Maneuvers: the paper's two (+1 deg in 2000 s, +2 deg in 3000 s
-in theta_1 and phi_1), a fast one (+2 deg in 1000 s) and a radial reel-in 1.8 km up the tether in 400 s by
-thrust (63 m more than the equilibrium stretch, so the linear law flies it slack). Controls: aerodynamic at
-10 and 20 deg, reaction at 20 N / 1 N m (200 N for the reel-in).
+Setup: faithful Table 1 preset, n = 1, the index of Eq. 20 with the maneuvers study's weights. Maneuvers: the
+paper's two (+1 deg in 2000 s, +2 deg in 3000 s in theta_1 and phi_1), a fast one (+2 deg in 1000 s) and a radial
+reel-in 1.8 km up the tether in 400 s (63 m more than the equilibrium stretch: the linear law flies it slack).
+Controls: aerodynamic at 10 and 20 deg, reaction at 20 N / 1 N m (200 N for the reel-in). The OCP pre-stabilises
+the attitude inside its dynamics (u = u_eq - K (x - x_eq) + c, LQR gain, c continuous and piecewise linear, Radau
+collocation), so that its plan resolves the 18 s pitch mode (its one-interval defects are recorded), and is flown
+by a time-varying LQR along its own trajectory. The MPC predicts with the same inner loop, sampled every
+`mpc_dt` s, and re-plans a correction held over blocks. A reachability search (bisection on a hard terminal
+target theta_1 = phi_1) gives the largest change the limits allow, and `reachable_fraction` of it is flown too.
 
-The OCP pre-stabilises the attitude inside its dynamics (u = u_eq - K (x - x_eq) + c with the LQR gain,
-optimising the correction c; Radau collocation), so that its plan resolves the 18 s pitch mode it commands
-(the one-interval defects are measured and recorded); it is warm-started from the terminal-LQ closed loop
-and flown on the nonlinear model by a time-varying LQR along its own trajectory. The MPC predicts with the
-same inner loop (sampled every `mpc_dt` s) and re-plans a correction held over blocks. A maneuver that the
-limits make impossible is shown so by a reachability search (the largest diagonal change of theta_1 and
-phi_1 that an OCP with a hard terminal target reaches within the limits), and its largest feasible
-version (`reachable_fraction` of that) is flown as well.
+`success`: completed, within what the controller claims to respect (limits, eps >= 0, the angle-of-attack bound),
+final miss within 10 % of the change on every target state, and (OCP) flown cost within 10 % of the predicted.
 
-`success` of a case: it completed, it stayed within what it claims to respect (the limits, eps >= 0, the
-angle-of-attack bound), its final miss is within 10 % of the maneuver on every target state, and for the
-OCP the flown cost is within 10 % of the cost it predicted. The message says which failed.
-
-Reproduces: no figure of the paper (it drops both constraints); the maneuvers of Figs. 12-18 and a radial
-one, with the constraints put back. Writes ``results/constraint_ablation/`` (summary.json with ``cases``
-and ``reachability``, table.md, figures).
+Reproduces: no figure of the paper (it drops both constraints); the maneuvers of Figs. 12-18 and a radial one,
+with the constraints put back. Writes ``results/constraint_ablation/`` (summary.json with ``cases`` and
+``reachability``, table.md, figures).
 """
 
 from __future__ import annotations
@@ -42,7 +36,7 @@ from tether_ocp import (ActuatorLimits, TimeVaryingFeedback, build_model, find_e
                         lqr, paper_1994, simulate)
 from tether_ocp.metrics import constraint_metrics, quadratic_index
 from tether_ocp.ocp import AngleOfAttackBounds, ControlBounds, OCPOptions, OCPSpec, TerminalTarget, TetherSlack, interval_defects, solve_ocp
-from tether_ocp.plotting import Curve, Panel, ratio_table, time_histories
+from tether_ocp.plotting import Curve, Panel, ratio_table, symbol, time_histories
 from tether_ocp.prestabilised_mpc import PrestabilisedMPC
 from tether_ocp.studies import Summary, SweepOptions, main
 from tether_ocp.sweep import run_cases
@@ -64,16 +58,15 @@ CONTROLS = {"aero_10deg": ("aero", np.radians([10.0] * 3)), "aero_20deg": ("aero
             "thrust_20N": ("thrust", np.array([20.0, 20.0, 20.0, 1.0, 1.0, 1.0])),
             "thrust_200N": ("thrust", np.array([200.0, 200.0, 200.0, 1.0, 1.0, 1.0]))}
 #: controller -> (kind, respects the limits, respects eps >= 0, respects |alpha|, |beta| <= AOA_LIMIT)
-CONTROLLERS = {
-    "LQ ideal": ("lq", False, False, False),
-    "LQ saturated": ("lq", True, False, False),
-    "OCP unconstrained": ("ocp", False, False, False),
-    "OCP limits": ("ocp", True, False, False),
-    "OCP slack": ("ocp", False, True, False),
-    "OCP limits+slack": ("ocp", True, True, False),
-    "OCP limits+slack+AoA": ("ocp", True, True, True),
-    "MPC limits+slack": ("mpc", True, True, False),
-}
+CONTROLLERS = {"LQ ideal": ("lq", False, False, False), "LQ saturated": ("lq", True, False, False),
+               "OCP unconstrained": ("ocp", False, False, False), "OCP limits": ("ocp", True, False, False),
+               "OCP slack": ("ocp", False, True, False), "OCP limits+slack": ("ocp", True, True, False),
+               "OCP limits+slack+AoA": ("ocp", True, True, True), "MPC limits+slack": ("mpc", True, True, False)}
+#: words for the figures: maneuver and control set
+WORDS = {"maneuver_1": "maneuver 1 (+1 deg in 2000 s)", "maneuver_2": "maneuver 2 (+2 deg in 3000 s)",
+         "fast_2deg": "fast maneuver (+2 deg in 1000 s)", "radial_reel_in": "radial reel-in (1.8 km in 400 s)",
+         "aero_10deg": "aerodynamic, limits 10 deg", "aero_20deg": "aerodynamic, limits 20 deg",
+         "thrust_20N": "reaction, limits 20 N / 1 N m", "thrust_200N": "reaction, limits 200 N / 1 N m"}
 AOA_LIMIT = float(np.radians(20.0))
 MISS_SHARE = 0.10  # the final miss allowed on each target state, as a share of its change
 COST_SHARE = 0.10  # the OCP's flown cost allowed off its predicted cost
@@ -94,7 +87,7 @@ class Config:
     mpc_blocks: int = 30  # correction blocks per maneuver (the correction is held over t_f / 30)
     dt_output: float = 5.0
     reach_maneuver: str = "fast_2deg"  # the maneuver the reachability search scales (aero control sets only)
-    reach_bisections: int = 6
+    reach_bisections: int = 5
     reachable_fraction: float = 0.9  # the largest feasible version flown: this share of the reachable change
 
 
@@ -151,14 +144,11 @@ def run(cfg: Config = Config(), options: SweepOptions = SweepOptions()) -> Summa
     records = [r for r in sweep.records if "error_type" not in r]
     figures = {i: rec.pop("figure") for i, rec in enumerate(records) if "figure" in rec}
     raised = [r for r in sweep.records + reached.records if "error_type" in r]
-    record = {"config": asdict(cfg), "success_rule": success_rule(), "reachability": reach_records, "cases": records,
+    rule = {"final_miss_share_of_change": MISS_SHARE, "ocp_cost_share_off_prediction": COST_SHARE, "claims_tolerance":
+            {"limits_share": CLAIM_TOL["limits"], "eps_m": CLAIM_TOL["eps_m"], "aoa_deg": float(np.degrees(CLAIM_TOL["aoa_rad"]))}}
+    record = {"config": asdict(cfg), "success_rule": rule, "reachability": reach_records, "cases": records,
               "mpc_vs_saturated_lq": mpc_vs_lq(records), **({"failed_cases": raised} if raised else {})}
     return Summary(NAME, record, {"figures": figures}, started=started, sweep=sweep.info)
-
-
-def success_rule() -> dict:
-    return {"final_miss_share_of_change": MISS_SHARE, "ocp_cost_share_off_prediction": COST_SHARE,
-            "claims_tolerance": {"limits_share": CLAIM_TOL["limits"], "eps_m": CLAIM_TOL["eps_m"], "aoa_deg": float(np.degrees(CLAIM_TOL["aoa_rad"]))}}
 
 
 @dataclass(frozen=True)
@@ -340,16 +330,12 @@ def metrics(s: Setup, traj) -> dict:
     model, eq = s.model, s.eq
     dx, du = traj.x - eq.x, traj.u_applied - eq.u
     aero = np.max(np.abs(np.concatenate([traj.outputs["alpha"], traj.outputs["beta"]])))
-    return {
-        "cost": quadratic_index(traj.t, dx, du, s.Q, s.R, s.S_f, s.z_f),
-        "final_miss": {n: float(dx[-1, model.state_names.index(n)] - v) for n, v in s.changes.items()},
-        "max_abs_u": dict(zip(model.input_names, np.max(np.abs(traj.u_applied), axis=0))),
-        "max_abs_u_commanded": dict(zip(model.input_names, np.max(np.abs(traj.u_commanded), axis=0))),
-        "max_limit_share": float(np.max(np.abs(traj.u_applied) / s.limits.u_max)),
-        "max_aero_angle_deg": float(np.degrees(aero)),
-        "t_end_s": float(traj.t[-1]),
-        **constraint_metrics(traj, s.limits.u_max),
-    }
+    return {"cost": quadratic_index(traj.t, dx, du, s.Q, s.R, s.S_f, s.z_f),
+            "final_miss": {n: float(dx[-1, model.state_names.index(n)] - v) for n, v in s.changes.items()},
+            "max_abs_u": dict(zip(model.input_names, np.max(np.abs(traj.u_applied), axis=0))),
+            "max_abs_u_commanded": dict(zip(model.input_names, np.max(np.abs(traj.u_commanded), axis=0))),
+            "max_limit_share": float(np.max(np.abs(traj.u_applied) / s.limits.u_max)), "max_aero_angle_deg": float(np.degrees(aero)),
+            "t_end_s": float(traj.t[-1]), **constraint_metrics(traj, s.limits.u_max)}
 
 
 def figure_data(s: Setup, traj, every: float = 10.0) -> dict:
@@ -362,13 +348,9 @@ def figure_data(s: Setup, traj, every: float = 10.0) -> dict:
 
 
 def reach_record(r: Reach) -> dict:
-    """The largest diagonal change (theta_1 = phi_1 = a fraction of the maneuver's) that the limits allow.
-
-    Bisection on the fraction: each trial solves the maneuver's OCP with the limits and a hard terminal target on
-    theta_1 and phi_1. A converged trial is a feasible plan (a certificate); the smallest failed trial records
-    Ipopt's status and the infeasibility diagnosis (the binding constraint). Then the largest feasible version
-    flown is `reachable_fraction` of the certified fraction.
-    """
+    """The largest diagonal change (theta_1 = phi_1 = a fraction of the maneuver's) the limits allow: bisection on the
+    fraction, each trial the OCP with the limits, eps >= 0 and a hard terminal target. A converged trial is a feasible
+    plan (a certificate); the smallest failed one records Ipopt's status and the diagnosis (the binding constraint)."""
     s1 = setup(r.maneuver, r.control)
     trials, lo, hi = [], 0.0, 1.0
     for k in range(r.bisections + 1):
@@ -400,8 +382,8 @@ def mpc_vs_lq(records: list[dict]) -> list[dict]:
         lq = next((q for q in records if q["controller"] == "LQ saturated" and (q["maneuver"], q["scale"], q["control"]) ==
                    (r["maneuver"], r["scale"], r["control"]) and "metrics" in q), None)
         if lq is not None:
-            out.append({"maneuver": r["maneuver"], "scale": r["scale"], "control": r["control"], "mpc_miss": case_miss(r), "lq_saturated_miss": case_miss(lq),
-                        "mpc_not_worse": case_miss(r) <= case_miss(lq) * (1 + 1e-6)})
+            out.append({"maneuver": r["maneuver"], "scale": r["scale"], "control": r["control"], "mpc_miss": case_miss(r),
+                        "lq_saturated_miss": case_miss(lq), "mpc_not_worse": case_miss(r) <= case_miss(lq) * (1 + 1e-6)})
     return out
 
 
@@ -410,13 +392,16 @@ def case_miss(c) -> float:
     return max(abs(np.degrees(v)) if k != "eps_1" else abs(v) for k, v in c["metrics"]["final_miss"].items())
 
 
-def scale_tag(c) -> str:
-    """'' for the maneuver as specified, ' x0.72' for its scaled (largest feasible) version."""
+def scale_tag(c) -> str:  # '' for the maneuver as specified, ' x0.72' for its scaled (largest feasible) version
     return "" if c["scale"] == 1.0 else " x%.2f" % c["scale"]
 
 
 def group_name(c) -> str:
     return f"{c['maneuver']}{scale_tag(c)}, {c['control']}"
+
+
+def group_words(c) -> str:
+    return f"{WORDS[c['maneuver']]}{scale_tag(c).replace(' x', ', scaled by ')}, {WORDS[c['control']]}"
 
 
 def tables(summary: Summary) -> dict[str, str]:
@@ -432,14 +417,13 @@ def tables(summary: Summary) -> dict[str, str]:
         pred = f"{c['predicted_cost']:.4g}" if c.get("predicted_cost") is not None else "-"
         d = sv.get("interval_defects")
         dstr = f"{100 * d['attitude']:.2g} / {100 * d['body_rates']:.2g} / {100 * d['tether']:.2g}" if d else "-"
+        cells = ["-", pred, "-", "-", "-", "-", "-"]
         if m:
-            miss = max(m["final_miss"].items(), key=lambda kv: abs(kv[1]))
-            mv = f"{np.degrees(miss[1]):+.3f} deg" if miss[0] != "eps_1" else f"{miss[1]:+.1f} m"
+            name, miss = max(m["final_miss"].items(), key=lambda kv: abs(kv[1]))
             umax = max(m["max_abs_u"].values())
-            ustr = f"{np.degrees(umax):.1f} deg" if c["control_kind"] == "aero" else f"{umax:.1f}"
-            cells = [f"{m['cost']:.4g}", pred, mv, ustr, f"{m['time_at_limit_s']:.0f}", f"{m['min_eps_m']:.1f}", f"{m['max_aero_angle_deg']:.1f}"]
-        else:
-            cells = ["-", pred, "-", "-", "-", "-", "-"]
+            cells = [f"{m['cost']:.4g}", pred, f"{np.degrees(miss):+.3f} deg" if name != "eps_1" else f"{miss:+.1f} m",
+                     f"{np.degrees(umax):.1f} deg" if c["control_kind"] == "aero" else f"{umax:.1f}", f"{m['time_at_limit_s']:.0f}",
+                     f"{m['min_eps_m']:.1f}", f"{m['max_aero_angle_deg']:.1f}"]
         L.append(f"| {c['maneuver']}{scale_tag(c)} | {c['control']} | {c['controller']} | "
                  f"{'yes' if c['completed'] else 'no'} | {'yes' if c['success'] else 'no'} | " + " | ".join(cells) +
                  f" | {dstr} | {sv['solve_time_s']:.1f} | {', '.join(c['active_constraints']) or '-'} | {c['message'][:120]} |")
@@ -468,21 +452,23 @@ def group_figure(g: str, members):
     show = [(c, f) for c, f in members if c["controller"] in ("LQ ideal", "LQ saturated", "OCP limits+slack", "OCP limits+slack+AoA", "MPC limits+slack")]
     style = {"LQ ideal": ":", "LQ saturated": "--"}
     panels = []
-    for state, label in ((("eps_1", "stretch eps_1 [m]"),) if radial else (("theta_1", "theta_1 [deg]"), ("phi_1", "phi_1 [deg]"))):
+    for state, label in ((("eps_1", f"stretch {symbol('eps_1')} [m]"),) if radial else
+                         (("theta_1", f"{symbol('theta_1')} [deg]"), ("phi_1", f"{symbol('phi_1')} [deg]"))):
         conv = (lambda v: np.asarray(v)) if state == "eps_1" else (lambda v: np.degrees(v))
         x_eq = setup(c0["maneuver"], c0["control"], c0["scale"]).eq.x[setup(c0["maneuver"], c0["control"]).model.state_names.index(state)]
         panels.append(Panel([Curve(np.array(f["t"]), conv(f[state]), c["controller"], style.get(c["controller"], "-")) for c, f in show],
-                            label, f"{state}: equilibrium + {'change' if state != 'eps_1' else 'reel-in'} (target dashed)",
+                            label, f"{symbol(state)}: from the equilibrium to the target (dashed)",
                             lines=((float(conv(x_eq + c0["changes"][state])), "target"),)))
     for name in members[0][1]["inputs"]:
         conv = np.degrees if aero else np.asarray
         lim = c0["limits"][name]
         panels.append(Panel([Curve(np.array(f["t"]), conv(f["inputs"][name]), c["controller"], style.get(c["controller"], "-")) for c, f in show],
-                            f"{name} [{'deg' if aero else ('N' if name.startswith('T') else 'N m')}]", f"applied {name} against its limits",
+                            f"{symbol(name)} [{'deg' if aero else ('N' if name in ('Tx', 'Ty', 'Tz') else 'N m')}]", f"applied {symbol(name)} and its limits",
                             lines=((float(conv(lim)), "limit"), (float(-conv(lim)), "-limit"))))
     panels.append(Panel([Curve(np.array(f["t"]), np.array(f["tension"]), c["controller"], style.get(c["controller"], "-")) for c, f in show],
                         "tension [N]", "tether tension (zero = slack)", lines=((0.0, "slack"),)))
-    return time_histories(panels, f"Constraint ablation, {g}: key controllers on the nonlinear model", xlabel="time [s]", ncols=2, width=14)
+    return time_histories(panels, f"Constraint ablation, {group_words(c0)}: key controllers on the nonlinear model", xlabel="time [s]",
+                          ncols=2, width=14)
 
 
 def cost_and_miss_figure(cases):
@@ -502,8 +488,9 @@ def cost_and_miss_figure(cases):
                 notes[i][j] = "FAILED\n" + c["message"][:18]
             if "metrics" in c and not c["success"]:
                 ratio[i, j] = np.nan if not c["completed"] else ratio[i, j]
-    return ratio_table(groups, ctrls, ratio, notes, "Constraint ablation: flown cost / LQ ideal's cost (color), final miss; FAILED = goal not met",
-                       "flown cost / LQ ideal cost")
+    words = [group_words(next(c for c in cases if group_name(c) == g)) for g in groups]
+    return ratio_table(words, ctrls, ratio, notes, "Constraint ablation: flown cost over the LQ ideal law's (color) and final miss; FAILED = goal not met",
+                       "flown cost / LQ ideal cost [-]")
 
 
 if __name__ == "__main__":

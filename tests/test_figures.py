@@ -99,12 +99,6 @@ def test_quick_figures_have_titles_labels_and_units(name):
     assert not problems, "\n".join(problems)
 
 
-CA_DEFECTS = ("constraint_ablation (the lead's rewrite) fails the check: raw keys in the case figures' titles "
-              "('radial_reel_in', 'thrust_200N', 'eps_1') and in a y label ('stretch eps_1 [m]'); no unit in the color bar "
-              "label of cost_and_miss.png ('flown cost / LQ ideal cost')")
-
-
-@pytest.mark.xfail(strict=True, reason=CA_DEFECTS)
 def test_constraint_ablation_figures_with_two_fast_controllers():
     # the quick configuration's maneuver with its two fast controllers (its OCP takes ~30 s: the full QUICK is below)
     mod = load("constraint_ablation")
@@ -114,7 +108,6 @@ def test_constraint_ablation_figures_with_two_fast_controllers():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=CA_DEFECTS)
 def test_constraint_ablation_quick_figures():
     problems = study_figures("constraint_ablation")
     assert not problems, "\n".join(problems)
