@@ -1,67 +1,93 @@
-"""Benchmark: a two-orbit closed-loop (LQR) nonlinear simulation vs scipy RK45 with the controller in Python.
+"""Benchmark: a two-orbit closed-loop (LQR) nonlinear simulation against scipy solve_ivp on the same closed loop.
 
-For n = 1 and n = 10: `tether_ocp.simulate` with a `StateFeedback` (the law embedded in the CVODES
-right-hand side) against scipy `solve_ivp` (RK45) whose right-hand side calls the model's `f` and
-evaluates u = u_eq - K (x - x_eq) in Python at every evaluation, at equal accuracy (RK45's tolerance
-is tightened until its error against a tight reference is no larger than ours; capped at 180 s).
-Target: >= 20x faster. Run: python bench/closed_loop.py
+Scenarios: n = 1 and n = 10 segments, thrust control, the LQR law of Bryson weights, from the paper's
+perturbation and seeded variants (3 states; ``--quick``: n = 1, the paper's state), two orbits, 201 outputs.
+Ours: ``tether_ocp.simulate`` with a ``StateFeedback`` (the law embedded in the right-hand side, CVODES BDF,
+rtol 1e-10) and ``compiled=True``. Baselines, the strongest a competent user would pick, on the same closed
+loop compiled into one CasADi Function (u = u_eq - K (x - x_eq) substituted) called once per evaluation:
+scipy ``solve_ivp`` RK45, DOP853 and LSODA with the exact Jacobian, each at the loosest rtol whose error is no
+larger than ours (the tolerance search stops after a run over ``CAP`` s). Accuracy of both sides against an
+independent reference: CVODES BDF at rtol 1e-13 with 100x tighter absolute tolerances, built here from the
+expression (not through ``simulate``); errors are max |x - ref| relative to each state's excursion.
+Target, every scenario: >= 5x faster than the fastest of the three baselines at equal accuracy.
+Run: python bench/closed_loop.py [--quick]
 """
 
 from __future__ import annotations
 
+import sys
 import time
 
+import casadi as ca
 import numpy as np
-from scipy.integrate import solve_ivp
 
-from _common import error_relative_to_excursion, fmt_time, median_time
-from tether_ocp.paper_data import paper_perturbed_state
+from _common import (bdf_reference, casadi_rhs_and_jacobian, error_relative_to_excursion, fmt_time, initial_states,
+                     ivp_baseline, load_line, median_time, median_worst)
 from tether_ocp import StateFeedback, build_model, find_equilibrium, linearize, paper_1994, simulate
 from tether_ocp.lqr import bryson, lqr
+from tether_ocp.simulation import default_abstol
 from tether_ocp.weights import max_control_vector, max_state_vector
 
-CAP = 180.0
+QUICK = "--quick" in sys.argv
+NS = (1,) if QUICK else (1, 10)
+N_STATES = 1 if QUICK else 3
+CAP = 60.0
+TARGET = 5.0
+BASELINES = ("RK45", "DOP853", "LSODA")
+
+
+def scenario(m, eq, K, law, label, x0) -> dict:
+    T = 2 * m.params.orbit.period
+    grid = np.linspace(0.0, T, 201)
+    x = m.x_sym
+    xdot_cl = ca.substitute(m.xdot_expr, m.u_sym, ca.DM(eq.u) - ca.mtimes(ca.DM(K), x - ca.DM(eq.x)))
+    ref = bdf_reference(xdot_cl, x, x0, grid, default_abstol(m) / 100)
+    ours = simulate(m, x0, T, law, t_eval=grid, compiled=True)
+    t_ours = median_time(lambda: simulate(m, x0, T, law, t_eval=grid, compiled=True), repeat=3, min_time=0.0)
+    e_ours = error_relative_to_excursion(ours.x, ref, eq.x)
+    rhs, jac = casadi_rhs_and_jacobian(xdot_cl, x)
+    row = dict(n=m.n_segments, label=label, t=t_ours, err=e_ours)
+    line = f"n={m.n_segments:2d} {label:7s}: ours {fmt_time(t_ours)} (err {e_ours:.1e})"
+    for meth in BASELINES:
+        b = ivp_baseline(meth, rhs, jac, x0, T, grid, ref, eq.x, e_ours, default_abstol(m), CAP)
+        row[meth] = b
+        line += (f" | {meth} {fmt_time(b['time'])} (rtol {b['rtol']:.0e}, err {b['err']:.1e}, {b['nfev']} f) "
+                 f"{b['time'] / t_ours:5.1f}x{'' if b['met'] else ' (did not reach our error: lower bound)'}")
+    fastest = min((row[k]["time"] for k in BASELINES if row[k]["met"]), default=np.inf)
+    row["best"] = fastest / t_ours
+    print(line + f" | fastest baseline {row['best']:.1f}x", flush=True)
+    return row
 
 
 def main() -> None:
+    print(f"bench/closed_loop.py{' --quick' if QUICK else ''}: {load_line()}")
     rows = []
-    for n in (1, 10):
+    t_start = time.perf_counter()
+    for n in NS:
         m = build_model(paper_1994(), n, "thrust")
         eq = find_equilibrium(m)
         lin = linearize(m, eq)
         Q, R = bryson(max_state_vector(m, eq.x), max_control_vector(m))
         K = lqr(lin.A, lin.B, Q, R).K
         law = StateFeedback(K, eq.x, eq.u)
-        x0 = paper_perturbed_state(m, eq.x)
-        T = 2 * m.params.orbit.period
-        grid = np.linspace(0.0, T, 201)
-        ref = simulate(m, x0, T, law, t_eval=grid, rtol=1e-13).x
-        ours = simulate(m, x0, T, law, t_eval=grid)
-        t_ours = median_time(lambda: simulate(m, x0, T, law, t_eval=grid), repeat=3, min_time=0.0)
-        e_ours = error_relative_to_excursion(ours.x, ref, eq.x)
-        f = m.f
-
-        def rhs(t, x):
-            u = eq.u - K @ (x - eq.x)
-            return np.array(f(x, u)).ravel()
-
-        atol = 1e-3 * np.maximum(np.abs(x0 - eq.x), 1e-6)
-        for rtol in (1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11):
-            t0 = time.perf_counter()
-            sol = solve_ivp(rhs, (0.0, T), x0, method="RK45", t_eval=grid, rtol=rtol, atol=atol * rtol)
-            dt = time.perf_counter() - t0
-            e = error_relative_to_excursion(sol.y.T, ref, eq.x) if sol.success and sol.y.shape[1] == grid.size else np.inf
-            if e <= e_ours or dt > CAP:
-                break
-        rows.append((n, m.nx, t_ours, e_ours, dt, e, rtol, sol.nfev))
-        print(f"n={n:3d}: ours {fmt_time(t_ours)} (err {e_ours:.1e})  RK45+Python controller {fmt_time(dt)} "
-              f"(rtol {rtol:.0e}, err {e:.1e}, nfev {sol.nfev})  ratio {dt / t_ours:.1f}x", flush=True)
-    print("\n| n | nx | ours (CVODES, law embedded) | error | RK45 + Python controller | RK45 error | ratio |")
-    print("|---|---|---|---|---|---|---|")
-    for n, nx, to, eo, tr, er, rt, nf in rows:
-        print(f"| {n} | {nx} | {fmt_time(to).strip()} | {eo:.1e} | {fmt_time(tr).strip()} (rtol {rt:.0e}, {nf} f-calls) | {er:.1e} | {tr / to:.1f}x |")
-    ok = all(r[4] / r[2] >= 20 for r in rows)
-    print(f"\ntarget >= 20x faster at equal accuracy -> {'PASS' if ok else 'FAIL'}")
+        for label, x0 in initial_states(m, eq.x, N_STATES):
+            rows.append(scenario(m, eq, K, law, label, x0))
+    print(f"\n{time.perf_counter() - t_start:.0f} s; {load_line()}")
+    print("\n| n | scenarios | ours (CVODES BDF, law embedded, compiled) median | our error (worst) | baseline (same "
+          "compiled closed loop) | its error (worst) | ratio median | ratio worst |")
+    print("|---|---|---|---|---|---|---|---|")
+    for n in NS:
+        rs = [r for r in rows if r["n"] == n]
+        for meth in BASELINES:
+            med, worst = median_worst([r[meth]["time"] / r["t"] for r in rs])
+            print(f"| {n} | {len(rs)} | {fmt_time(float(np.median([r['t'] for r in rs]))).strip()} | "
+                  f"{max(r['err'] for r in rs):.1e} | {meth}{' + exact Jacobian' if meth == 'LSODA' else ''} | "
+                  f"{max(r[meth]['err'] for r in rs):.1e} | {med:.1f}x | {worst:.1f}x"
+                  f"{'' if all(r[meth]['met'] for r in rs) else ' (some runs did not reach our error)'} |")
+    med, worst = median_worst([r["best"] for r in rows])
+    ok = all(r["best"] >= TARGET for r in rows)
+    print(f"\nagainst the fastest baseline per scenario: median {med:.1f}x, worst {worst:.1f}x; target >= {TARGET:g}x "
+          f"in every scenario -> {'PASS' if ok else 'FAIL'}")
 
 
 if __name__ == "__main__":

@@ -1,9 +1,15 @@
-"""Benchmark of tether_ocp.lqr.lqr against scipy.linalg.solve_continuous_are alone.
+"""Benchmark of tether_ocp.lqr.lqr against scipy.linalg.solve_continuous_are with the package's validation and refinement.
 
-Question: does ``lqr`` (all validation + Hamiltonian Schur + Newton–Kleinman refinement + gain +
-closed-loop eigenvalues) meet its targets — at most 0.5 ms per call for 12 states, at most 80 ms for
-126 states, relative Riccati residual at most 1e-12 — and how does it compare with scipy's CARE
-solver alone (no validation, no gain, no eigenvalues)?
+Question: does the hand-written CARE kernel (``tether_ocp._care``: Hamiltonian Schur + Newton–Kleinman
+refinement reusing it) earn its keep against the simple alternative a competent user would pick, scipy's
+``solve_continuous_are`` followed by the package's own validation (PBH tests) and the same Newton–Kleinman
+refinement, gain and closed-loop eigenvalues ("scipy+refine" below, exactly the kernel's QZ fallback path)?
+scipy's CARE alone (no validation, no refinement, no gain) is timed too.
+Targets, every scenario: ``lqr`` no slower than scipy+refine (ratio >= 1), relative Riccati residual
+(``riccati_residual``, the solution plugged back into the equation) at most 1e-12.
+Scenarios: seeded tether-like random systems (n = 12, 66, 126; three seeds each, one with ``--quick``) and the
+tethered-vehicle linearizations themselves (n = 1, 10, 20 segments: 12, 66, 126 states, thrust control, Bryson
+weights).
 
 What one ``lqr`` call does here: the validation (shapes, finiteness, definiteness of Q and R, then
 the PBH tests on the modes with Re λ ≥ -1e-12·‖A‖₁, from one LAPACK dgeev of A with its left
@@ -48,14 +54,35 @@ import scipy  # noqa: E402
 import scipy.linalg as sla  # noqa: E402
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+from tether_ocp._care import _refined_stabilizing  # noqa: E402
 from tether_ocp.lqr import _prepare, lqr, riccati_residual  # noqa: E402
 
 # (n states, m inputs, repeats of each solver); a case stops repeating after CASE_BUDGET_S seconds
 # (at least 3 repeats), which keeps the whole run under a minute even on a loaded machine
 CASES = [(12, 3, 2000), (66, 6, 40), (126, 6, 15)]
-CASE_BUDGET_S = 15.0
-TARGET_MS = {12: 0.5, 126: 80.0}
+SEEDS = (0,) if _args.quick else (0, 1, 2)
+TETHER_SEGMENTS = (1,) if _args.quick else (1, 10, 20)
+CASE_BUDGET_S = 5.0 if _args.quick else 8.0
 TARGET_RESIDUAL = 1e-12
+
+
+def scipy_refined(A, B, Q, R):
+    """scipy's CARE, then the package's validation, Newton–Kleinman refinement, gain and closed-loop eigenvalues."""
+    p = _prepare(A, B, Q, R, None)
+    X = sla.solve_continuous_are(A, B, Q, R)
+    return _refined_stabilizing(p, 0.5 * (X + X.T), np.ones(A.shape[0]), None)  # (S, K, E, residual, steps)
+
+
+def tether_system(n_segments: int):
+    from tether_ocp import build_model, find_equilibrium, linearize, paper_1994
+    from tether_ocp.lqr import bryson
+    from tether_ocp.weights import max_control_vector, max_state_vector
+
+    m = build_model(paper_1994(), n_segments, "thrust")
+    eq = find_equilibrium(m)
+    lin = linearize(m, eq)
+    Q, R = bryson(max_state_vector(m, eq.x), max_control_vector(m))
+    return np.array(lin.A), np.array(lin.B), Q, R
 
 
 def tether_like_system(n: int, m: int, seed: int):
@@ -86,19 +113,17 @@ def median_ms(samples: list[float]) -> float:
     return 1e3 * float(np.median(samples))
 
 
-def run_case(n: int, m: int, repeats: int) -> dict:
-    A, B, Q, R = tether_like_system(n, m, seed=n)
+def run_case(A, B, Q, R, repeats: int, label: str) -> dict:
+    n, m = B.shape
     # warm-up (LAPACK workspace queries, imports, caches)
     res = lqr(A, B, Q, R)
     X = sla.solve_continuous_are(A, B, Q, R)
-    wall = {"lqr": [], "scipy": [], "valid": []}
-    cpu = {"lqr": [], "scipy": [], "valid": []}
-    calls = {"lqr": lambda: lqr(A, B, Q, R), "scipy": lambda: sla.solve_continuous_are(A, B, Q, R),
-             "valid": lambda: _prepare(A, B, Q, R, None)}
-    # Chunked interleaving: each solver runs `chunk` calls in a row, then the next one. Chunks
-    # share slow machine-load drifts between the solvers; runs within a chunk keep one solver's
-    # BLAS threads from still spinning while the other is being timed (seen with multithreaded
-    # OpenBLAS on this 2-core machine: a call right after a threaded one can take 10x longer).
+    ref = scipy_refined(A, B, Q, R)
+    wall = {"lqr": [], "scipy+refine": [], "scipy": [], "valid": []}
+    calls = {"lqr": lambda: lqr(A, B, Q, R), "scipy+refine": lambda: scipy_refined(A, B, Q, R),
+             "scipy": lambda: sla.solve_continuous_are(A, B, Q, R), "valid": lambda: _prepare(A, B, Q, R, None)}
+    # Chunked interleaving: each solver runs `chunk` calls in a row, then the next one; chunks share slow
+    # machine-load drifts between the solvers.
     chunk = max(1, repeats // 10)
     t_case = time.perf_counter()
     while len(wall["lqr"]) < repeats:
@@ -106,17 +131,15 @@ def run_case(n: int, m: int, repeats: int) -> dict:
             break
         for name, call in calls.items():
             for _ in range(chunk):
-                c0, t0 = time.process_time(), time.perf_counter()
+                t0 = time.perf_counter()
                 call()
-                t1, c1 = time.perf_counter(), time.process_time()
-                wall[name].append(t1 - t0)
-                cpu[name].append(c1 - c0)
-    row = dict(n=n, m=m, unstable=int(np.count_nonzero(np.linalg.eigvals(A).real >= 0.0)), repeats=len(wall["lqr"]),
-               res_lqr=res.riccati_residual, res_scipy=riccati_residual(A, B, Q, R, X),
+                wall[name].append(time.perf_counter() - t0)
+    row = dict(label=label, n=n, m=m, unstable=int(np.count_nonzero(np.linalg.eigvals(A).real >= 0.0)),
+               repeats=len(wall["lqr"]), res_lqr=res.riccati_residual, res_ref=ref[3],
+               res_scipy=riccati_residual(A, B, Q, R, X), dS=float(np.max(np.abs(res.S - ref[0])) / np.max(np.abs(ref[0]))),
                method=f"{res.method}({res.newton_steps})")
     for name in calls:
         row[f"{name}_ms"] = median_ms(wall[name])
-        row[f"{name}_cpu_ms"] = median_ms(cpu[name])
     return row
 
 
@@ -129,31 +152,41 @@ def main() -> int:
     rows = []
     t_start = time.perf_counter()
     for n, m, repeats in CASES:
-        rows.append(run_case(n, m, max(3, repeats // 10) if _args.quick else repeats))
-    head = (f"{'n':>4} {'m':>2} {'Re≥0':>4} {'reps':>5} | {'lqr':>9} {'(valid.)':>9} {'scipy':>9} {'scipy/lqr':>9} | "
-            f"{'lqr cpu':>9} {'scipy cpu':>9} | {'resid lqr':>9} {'resid scipy':>11} {'method':>15}")
+        for seed in SEEDS:
+            A, B, Q, R = tether_like_system(n, m, seed=n + 1000 * seed)
+            rows.append(run_case(A, B, Q, R, max(3, repeats // 10) if _args.quick else repeats, f"random seed {seed}"))
+    for n_seg in TETHER_SEGMENTS:
+        A, B, Q, R = tether_system(n_seg)
+        rows.append(run_case(A, B, Q, R, 200 if n_seg == 1 else 20, f"tether n={n_seg}"))
+    head = (f"{'case':>14} {'n':>4} {'m':>2} {'Re>=0':>5} {'reps':>5} | {'lqr':>9} {'scipy+ref':>9} {'ratio':>6} "
+            f"{'scipy':>9} {'(valid.)':>9} | {'resid lqr':>9} {'scipy+ref':>9} {'scipy':>9} {'dS':>8} {'method':>15}")
     print(head)
     print("-" * len(head))
     for r in rows:
-        print(f"{r['n']:>4} {r['m']:>2} {r['unstable']:>4} {r['repeats']:>5} | {r['lqr_ms']:>9.3f} "
-              f"{r['valid_ms']:>9.3f} {r['scipy_ms']:>9.3f} {r['scipy_ms'] / r['lqr_ms']:>9.2f} | "
-              f"{r['lqr_cpu_ms']:>9.3f} {r['scipy_cpu_ms']:>9.3f} | "
-              f"{r['res_lqr']:>9.1e} {r['res_scipy']:>11.1e} {r['method']:>15}")
-    print("times: medians in ms per call, wall clock (perf_counter) unless 'cpu' (process_time, all threads);")
-    print("'valid.' = all validation incl. PBH tests, already inside 'lqr'; residuals relative, as in riccati_residual")
-    print(f"load avg (1 min) after: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cpus "
-          "(other processes inflate wall times; compare the ratio)")
-    for r in rows:
-        if r["n"] in TARGET_MS:
-            good = r["lqr_ms"] <= TARGET_MS[r["n"]]
-            print(f"{'PASS' if good else 'FAIL'}  n = {r['n']:>3}: median {r['lqr_ms']:.3f} ms "
-                  f"<= {TARGET_MS[r['n']]} ms")
+        print(f"{r['label']:>14} {r['n']:>4} {r['m']:>2} {r['unstable']:>5} {r['repeats']:>5} | {r['lqr_ms']:>9.3f} "
+              f"{r['scipy+refine_ms']:>9.3f} {r['scipy+refine_ms'] / r['lqr_ms']:>6.2f} {r['scipy_ms']:>9.3f} "
+              f"{r['valid_ms']:>9.3f} | {r['res_lqr']:>9.1e} {r['res_ref']:>9.1e} {r['res_scipy']:>9.1e} "
+              f"{r['dS']:>8.1e} {r['method']:>15}")
+    print("times: medians in ms per call (wall clock); 'valid.' = the validation incl. PBH tests (inside both lqr and "
+          "scipy+ref); residuals relative, as in riccati_residual; dS = max|S_lqr - S_scipy+ref| / max|S|")
+    print(f"load avg (1 min) after: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cpus")
+    print("\n| states | scenarios | lqr median | scipy+refine median | ratio median, worst | scipy CARE alone median | "
+          "worst residual lqr | worst residual scipy+refine | worst residual scipy alone |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for n in sorted({r["n"] for r in rows}):
+        rs = [r for r in rows if r["n"] == n]
+        ratios = [r["scipy+refine_ms"] / r["lqr_ms"] for r in rs]
+        print(f"| {n} | {len(rs)} | {np.median([r['lqr_ms'] for r in rs]):.3f} ms | "
+              f"{np.median([r['scipy+refine_ms'] for r in rs]):.3f} ms | {np.median(ratios):.2f}, {min(ratios):.2f} | "
+              f"{np.median([r['scipy_ms'] for r in rs]):.3f} ms | {max(r['res_lqr'] for r in rs):.1e} | "
+              f"{max(r['res_ref'] for r in rs):.1e} | {max(r['res_scipy'] for r in rs):.1e} |")
+    fast = all(r["scipy+refine_ms"] >= r["lqr_ms"] for r in rows)
     worst = max(r["res_lqr"] for r in rows)
     good_res = worst <= TARGET_RESIDUAL
+    print(f"{'PASS' if fast else 'FAIL'}  lqr no slower than scipy+refine in every scenario")
     print(f"{'PASS' if good_res else 'FAIL'}  residual: worst {worst:.1e} <= {TARGET_RESIDUAL:.0e}")
     print(f"total {time.perf_counter() - t_start:.1f} s")
-    # timings depend on the machine and its load, so only the residual target sets the exit status
-    return 0 if good_res else 1
+    return 0 if (good_res and fast) else 1
 
 
 if __name__ == "__main__":

@@ -1,11 +1,22 @@
-"""Benchmark of the model: f and Jacobian evaluations, and a two-orbit simulation vs scipy RK45.
+"""Benchmark of the model: f and Jacobian evaluations, and a two-orbit simulation against scipy solve_ivp.
 
-For n = 1, 5, 20, 50 segments: the median time of one evaluation of `f` and of its Jacobian
-(CasADi, called from Python), and a two-orbit uncontrolled simulation from the paper's
-perturbation by `tether_ocp.simulate` (CVODES) against scipy `solve_ivp` (RK45) on the same
-right-hand side at equal accuracy: RK45's tolerance is tightened until its error against a tight
-reference (CVODES at rtol 1e-13) is no larger than ours, and then it is timed (capped at 120 s).
-Run: python bench/model.py [--quick]
+Part 1, for n = 1, 5, 20, 50 segments: the median time of one evaluation of `f` and of its Jacobian
+(CasADi, called from Python) and of one compiled evaluation of `f` inside a `map` (no Python call).
+
+Part 2, the simulation: two orbits (10 619 s) uncontrolled from a set of initial states (the paper's
+perturbation and two seeded variants), output on 201 points, for n = 1, and for n = 5 from the paper's
+state (``--quick``: n = 1, the paper's state). Ours: ``tether_ocp.simulate`` with its defaults (CVODES Adams, rtol 1e-10) and
+``compiled=True`` (the right-hand side compiled to C, built on the warm-up call and cached). Baselines, the strongest a competent user would pick, all on the
+same CasADi right-hand side called once per evaluation: scipy ``solve_ivp`` RK45, DOP853, and LSODA with the
+exact Jacobian; each at the loosest rtol whose error is no larger than ours (the search stops at a run over
+``CAP`` s). Accuracy of both sides against an independent reference: CVODES BDF with Newton iteration (not
+the timed Adams) at rtol 1e-13 and 100x tighter absolute tolerances, built from the expression here (and, for
+the first n = 1 state without ``--quick``, checked against a second one, scipy DOP853 at rtol 1e-13).
+Errors are max |x - ref| over time and states relative to each state's excursion.
+
+Targets (issue 15), every scenario at n = 1: >= 50x faster than RK45 and >= 20x faster than DOP853 at equal
+accuracy; LSODA + Jacobian is reported. Run: python bench/model.py [--quick] [--interpreted]
+(``--interpreted``: ours with ``compiled=False``, the default).
 """
 
 from __future__ import annotations
@@ -14,64 +25,95 @@ import sys
 import time
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
-from _common import error_relative_to_excursion, fmt_time, median_time
-from tether_ocp.paper_data import paper_perturbed_state
+from _common import (bdf_reference, casadi_rhs_and_jacobian, dop853_reference, error_relative_to_excursion, fmt_time,
+                     initial_states, ivp_baseline, load_line, median_time, median_worst)
 from tether_ocp import build_model, find_equilibrium, paper_1994, simulate
+from tether_ocp.simulation import default_abstol
 
 QUICK = "--quick" in sys.argv
-NS = (1, 5) if QUICK else (1, 5, 20, 50)
-ORBITS = 0.5 if QUICK else 2.0
-RK45_CAP = 120.0
+INTERPRETED = "--interpreted" in sys.argv
+EVAL_NS = (1, 5, 20, 50)
+SIM_NS = (1,) if QUICK else (1, 5)
+N_STATES = 1 if QUICK else 3
+ORBITS = 2.0
+CAP = 60.0
+TARGETS = {"RK45": 50.0, "DOP853": 20.0}
+BASELINES = ("RK45", "DOP853", "LSODA")
+
+
+def evaluations() -> None:
+    print("| n | nx | f eval (Python call) | compiled f eval (in map) | per state | Jacobian eval (Python call) |")
+    print("|---|---|---|---|---|---|")
+    for n in EVAL_NS:
+        m = build_model(paper_1994(), n, "aero")
+        eq = find_equilibrium(m)
+        x0, u0 = eq.x, np.zeros(m.nu)
+        t_f = median_time(lambda: m.f(x0, u0))
+        fm, X, U = m.f.map(200), np.tile(x0, (200, 1)).T, np.zeros((m.nu, 200))
+        t_fc = median_time(lambda: fm(X, U)) / 200
+        jac = m.jacobians()
+        t_j = median_time(lambda: jac(x0, u0, 0.0))
+        print(f"| {n} | {m.nx} | {fmt_time(t_f).strip()} | {fmt_time(t_fc).strip()} | {t_fc / m.nx * 1e9:.0f} ns | "
+              f"{fmt_time(t_j).strip()} |", flush=True)
+
+
+def scenario(m, eq, label, x0, check_reference: bool) -> dict:
+    T = ORBITS * m.params.orbit.period
+    grid = np.linspace(0.0, T, 201)
+    u0 = np.zeros(m.nu)
+    xdot_u0 = m.f(m.x_sym, u0)
+    ref = bdf_reference(xdot_u0, m.x_sym, x0, grid, default_abstol(m) / 100)
+    if check_reference:
+        rhs0, _ = casadi_rhs_and_jacobian(xdot_u0, m.x_sym)
+        ref2 = dop853_reference(rhs0, x0, grid, default_abstol(m) / 100)
+        print(f"   references: CVODES BDF rtol 1e-13 vs DOP853 rtol 1e-13 differ by "
+              f"{error_relative_to_excursion(ref2, ref, eq.x):.1e} of the excursion")
+    kw = {"compiled": not INTERPRETED}
+    ours = simulate(m, x0, T, t_eval=grid, **kw)
+    t_ours = median_time(lambda: simulate(m, x0, T, t_eval=grid, **kw), repeat=3, min_time=0.0)
+    e_ours = error_relative_to_excursion(ours.x, ref, eq.x)
+    rhs, jac = casadi_rhs_and_jacobian(xdot_u0, m.x_sym)
+    row = dict(n=m.n_segments, label=label, t=t_ours, err=e_ours)
+    line = f"n={m.n_segments:2d} {label:7s}: ours {fmt_time(t_ours)} (err {e_ours:.1e})"
+    for meth in BASELINES:
+        b = ivp_baseline(meth, rhs, jac, x0, T, grid, ref, eq.x, e_ours, default_abstol(m), CAP)
+        row[meth] = b
+        line += (f" | {meth} {fmt_time(b['time'])} (rtol {b['rtol']:.0e}, err {b['err']:.1e}, {b['nfev']} f) "
+                 f"{b['time'] / t_ours:5.1f}x{'' if b['met'] else ' (did not reach our error: lower bound)'}")
+    print(line, flush=True)
+    return row
 
 
 def main() -> None:
+    print(f"bench/model.py{' --quick' if QUICK else ''}{' --interpreted' if INTERPRETED else ''}: {load_line()}")
+    evaluations()
     rows = []
-    for n in NS:
+    t_start = time.perf_counter()
+    for n in SIM_NS:
         m = build_model(paper_1994(), n, "aero")
         eq = find_equilibrium(m)
-        x0 = paper_perturbed_state(m, eq.x)
-        u0 = np.zeros(m.nu)
-        t_f = median_time(lambda: m.f(x0, u0))
-        fm, X, U = m.f.map(200), np.tile(x0, (200, 1)).T, np.zeros((m.nu, 200))
-        t_fc = median_time(lambda: fm(X, U)) / 200  # the compiled evaluation alone, without the Python call
-        jac = m.jacobians()
-        t_j = median_time(lambda: jac(x0, u0, 0.0))
-        T = ORBITS * m.params.orbit.period
-        grid = np.linspace(0.0, T, 201)
-        ref = simulate(m, x0, T, t_eval=grid, rtol=1e-13).x
-        t0 = time.perf_counter()
-        ours = simulate(m, x0, T, t_eval=grid)
-        t_sim = min(time.perf_counter() - t0, median_time(lambda: simulate(m, x0, T, t_eval=grid), repeat=3, min_time=0.0))
-        e_ours = error_relative_to_excursion(ours.x, ref, eq.x)
-        f = m.f
-        rhs = lambda t, x: np.array(f(x, u0)).ravel()  # noqa: E731
-        atol = 1e-3 * np.maximum(np.abs(x0 - eq.x), 1e-6)
-        rk = None
-        for rtol in (1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11, 1e-12):
-            t0 = time.perf_counter()
-            sol = solve_ivp(rhs, (0.0, T), x0, method="RK45", t_eval=grid, rtol=rtol, atol=atol * rtol)
-            dt = time.perf_counter() - t0
-            e = error_relative_to_excursion(sol.y.T, ref, eq.x) if sol.success else np.inf
-            rk = (rtol, dt, e, sol.nfev)
-            if e <= e_ours or dt > RK45_CAP:
-                break
-        rows.append((n, m.nx, t_f, t_j, t_sim, e_ours, *rk, t_fc))
-        print(f"n={n:3d} nx={m.nx:4d}  f {fmt_time(t_f)}  jac {fmt_time(t_j)}  sim {fmt_time(t_sim)} (err {e_ours:.1e})  "
-              f"RK45 {fmt_time(rk[1])} (rtol {rk[0]:.0e}, err {rk[2]:.1e}, nfev {rk[3]})  ratio {rk[1] / t_sim:6.1f}x", flush=True)
-    print()
-    print("| n | nx | f eval (Python call) | compiled f eval | per state | Jacobian eval | 2-orbit sim (CVODES) | error | RK45 same RHS | RK45 error | RK45 / ours |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
-    for n, nx, t_f, t_j, t_sim, e, rtol, t_rk, e_rk, nfev, t_fc in rows:
-        print(f"| {n} | {nx} | {fmt_time(t_f).strip()} | {fmt_time(t_fc).strip()} | {t_fc / nx * 1e9:.0f} ns | {fmt_time(t_j).strip()} | {fmt_time(t_sim).strip()} | "
-              f"{e:.1e} | {fmt_time(t_rk).strip()} (rtol {rtol:.0e}) | {e_rk:.1e} | {t_rk / t_sim:.1f}x |")
-    r1 = rows[0]
-    print(f"\ntarget: two-orbit n = 1 simulation >= 20x faster than RK45 at equal accuracy: {r1[7] / r1[4]:.1f}x "
-          f"-> {'PASS' if r1[7] / r1[4] >= 20 else 'FAIL'}")
-    per_state = [r[-1] / r[1] for r in rows]
-    print(f"compiled f cost per state, n={rows[0][0]} -> n={rows[-1][0]}: {per_state[0] * 1e9:.0f} -> {per_state[-1] * 1e9:.0f} ns "
-          f"({'linear or better' if per_state[-1] <= 1.5 * per_state[0] else 'superlinear'})")
+        for k, (label, x0) in enumerate(initial_states(m, eq.x, N_STATES if n == 1 else 1)):
+            rows.append(scenario(m, eq, label, x0, check_reference=(k == 0 and n == 1 and not QUICK)))
+    print(f"\nsimulation part: {time.perf_counter() - t_start:.0f} s; {load_line()}")
+    print(f"\n| n | scenarios | ours (CVODES Adams{', interpreted' if INTERPRETED else ', compiled'}) median | our error (worst) | baseline | its error (worst) "
+          "| ratio median | ratio worst | target |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    ok = True
+    for n in SIM_NS:
+        rs = [r for r in rows if r["n"] == n]
+        for meth in BASELINES:
+            ratios = [r[meth]["time"] / r["t"] for r in rs]
+            med, worst = median_worst(ratios)
+            target = TARGETS.get(meth) if n == 1 else None
+            met = target is None or all(r[meth]["met"] and r[meth]["time"] / r["t"] >= target for r in rs)
+            ok &= met
+            tgt = f">= {target:g}x: {'met' if met else 'NOT met'}" if target else "reported"
+            print(f"| {n} | {len(rs)} | {fmt_time(float(np.median([r['t'] for r in rs]))).strip()} | "
+                  f"{max(r['err'] for r in rs):.1e} | {meth}{' + exact Jacobian' if meth == 'LSODA' else ''} "
+                  f"(same CasADi f) | {max(r[meth]['err'] for r in rs):.1e} | {med:.1f}x | {worst:.1f}x | {tgt} |")
+    print(f"\ntargets (n = 1, every scenario): >= 50x vs RK45 and >= 20x vs DOP853 at equal accuracy -> "
+          f"{'PASS' if ok else 'FAIL'}")
 
 
 if __name__ == "__main__":

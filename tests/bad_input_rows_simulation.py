@@ -58,6 +58,7 @@ ROWS = [
     Row("simulate", "a gain of the wrong shape", lambda: _sim(_x0(), 10.0, StateFeedback(np.zeros((3, 4)), np.zeros(4), np.zeros(3))),
         ParameterError, r"gain must be \(3, 12\)"),
     Row("simulate", "stop_when not a StopWhen", lambda: _sim(stop_when=85.0), ParameterError, "`stop_when`"),
+    Row("simulate", "compiled not a bool", lambda: _sim(compiled="yes"), ParameterError, "`compiled` must be True or False"),
     Row("simulate", "a controller returning None", lambda: _sim(_x0(), 10.0, _Bad("none")), None, r"_Bad returned None at t = 0 s"),
     Row("simulate", "a controller returning NaN", lambda: _sim(_x0(), 10.0, _Bad("nan")), None, r"returned \[nan, 0.0, 0.0\]"),
     Row("simulate", "a controller raising", lambda: _sim(_x0(), 10.0, _Bad("raise")), None, "raised RuntimeError: sensor lost"),

@@ -449,3 +449,20 @@ def test_an_unreachable_unstable_mode_overflows_into_a_failure_not_nan_gains():
 def test_the_same_unreachable_mode_over_a_short_horizon_is_finite_and_succeeds():
     lq = finite_horizon_lq(np.diag([1.0, -1.0]), [[0.0], [1.0]], np.eye(2), [[1.0]], S_f=np.eye(2), z_f=np.zeros(2), t_f=10.0)
     assert lq.success and np.all(np.isfinite(lq.S_grid)) and np.all(np.isfinite(lq.K_grid))
+
+
+# ---------------------------------------------------------------- issue 14: Davison–Maki, with the stiff fallback
+@pytest.mark.parametrize("a, step, kind", [(-1.0, 0.25, "Davison–Maki"), (-800.0, 1.0, "scattering")])
+def test_exact_method_picks_davison_maki_or_the_stiff_fallback_and_both_match_the_closed_form(a, step, kind):
+    # the scalar closed form of test_scalar_riccati_closed_form; a = -800 1/s on 1 s steps has rho*delta = 800,
+    # which would need 67 Davison–Maki substeps per step (> 8): the scattering form with doubling takes over
+    b, q, r, t_f, s_f = 0.8, 2.0, 0.5, 6.0, 10.0
+    g = b * b / r
+    beta = np.sqrt(a * a + g * q)
+    Sp, Sm = (a + beta) / g, (a - beta) / g
+    C = (s_f - Sp) / (s_f - Sm)
+    t = np.array([0.0, 0.3, 2.5, 5.9, 5.999, 6.0])
+    e = C * np.exp(-2 * beta * (t_f - t))
+    lq = finite_horizon_lq([[a]], [[b]], [[q]], [[r]], S_f=[[s_f]], z_f=[0.0], t_f=t_f, grid_step=step)
+    assert kind in lq.message and lq.success
+    assert _rel(lq.S(t)[:, 0, 0], (Sp - Sm * e) / (1 - e)) < 1e-12  # roundoff (observed <= 1e-14)

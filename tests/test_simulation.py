@@ -191,3 +191,51 @@ def test_a_run_beyond_the_credible_aerodynamic_range_carries_a_warning():
     assert CREDIBLE_AERO_ANGLE == pytest.approx(np.radians(20.0))
     assert any(w.startswith("delta_e reached 30 deg at t = 0 s") and "credible to about 20 deg" in w for w in tr.warnings)
     assert tr.then(tr).warnings == tr.warnings + tr.warnings
+
+
+# ---------------------------------------------------------------- issue 15: the compiled right-hand side
+def test_the_compiled_right_hand_side_gives_bitwise_the_same_runs_and_is_built_once(tmp_path, monkeypatch):
+    from tether_ocp import _compiled
+
+    monkeypatch.setenv("TETHER_OCP_CACHE", str(tmp_path))
+    _compiled._LOADED.clear()  # build into tmp_path, whatever this process loaded before
+    m, eq = model_and_equilibrium(1, "aero")
+    x0 = paper_perturbation(m, eq.x)
+    lin = linearize(m, eq)
+    from tether_ocp.lqr import bryson
+    from tether_ocp.weights import max_control_vector, max_state_vector
+
+    Q, R = bryson(max_state_vector(m, eq.x), max_control_vector(m))
+    law = StateFeedback(lqr(lin.A, lin.B, Q, R).K, eq.x, eq.u)  # BDF: the compiled Jacobian is used too
+    for ctrl in (None, law):
+        a = simulate(m, x0, 300.0, ctrl, dt_output=10.0)
+        b = simulate(m, x0, 300.0, ctrl, dt_output=10.0, compiled=True)
+        assert a.success and b.success
+        assert np.array_equal(a.x, b.x)  # the same floating-point operations in the same order (C at -O1, no fast-math)
+    libs = sorted(tmp_path.glob("*.so"))
+    assert len(libs) == (2 if _compiled.compiler() else 0), libs  # one per expression: open loop, closed loop
+    stamp = [p.stat().st_mtime_ns for p in libs]
+    _compiled._LOADED.clear()  # as a new process would: the library comes from the disk cache, not rebuilt
+    c = simulate(m, x0, 300.0, law, dt_output=10.0, compiled=True)
+    assert np.array_equal(c.x, b.x) and [p.stat().st_mtime_ns for p in sorted(tmp_path.glob("*.so"))] == stamp
+    assert not list(tmp_path.glob("*.c"))  # temporary sources removed
+
+
+def test_without_a_compiler_the_compiled_option_falls_back_to_the_interpreted_run(tmp_path, monkeypatch):
+    from tether_ocp import _compiled
+
+    monkeypatch.setenv("TETHER_OCP_CACHE", str(tmp_path))
+    monkeypatch.setenv("CC", "no-such-compiler-tether-ocp")
+    assert _compiled.compiler() is None
+    m, eq = model_and_equilibrium(1, "aero")
+    x0 = paper_perturbation(m, eq.x)
+    a = simulate(m, x0, 200.0, dt_output=10.0)
+    b = simulate(m, x0, 200.0, dt_output=10.0, compiled=True)
+    assert b.success and np.array_equal(a.x, b.x) and not list(tmp_path.iterdir())
+    monkeypatch.setenv("CC", "false")  # a "compiler" that fails: no library, the same run
+    _compiled._FAILED.clear()
+    assert np.array_equal(simulate(m, x0, 200.0, dt_output=10.0, compiled=True).x, a.x) and not list(tmp_path.glob("*.so"))
+    monkeypatch.setenv("TETHER_OCP_CACHE", "off")
+    assert _compiled.cache_dir() is None
+    with pytest.raises(ParameterError, match="`compiled` must be True or False"):
+        simulate(m, x0, 10.0, compiled="yes")

@@ -173,3 +173,8 @@ def test_main_passes_the_options_only_to_studies_on_the_case_runner(results):
     assert seen == [SweepOptions("dask", None, "tcp://h:8786", True, cache="runner-quick")]
     with pytest.raises(SystemExit):
         main("runner", on_runner, 1, 2, argv=["--workers", "2"])  # a pool size for the serial backend
+
+
+def test_study_robustness():
+    # the quick run end to end is tests/test_robustness.py::test_quick_config_end_to_end (about 35 s); here its size
+    assert load("robustness").QUICK.n_samples == 10

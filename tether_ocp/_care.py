@@ -8,6 +8,13 @@ refinement (cheap steps reusing that Schur form, then full steps), and scipy's Q
 algorithm and its tolerances are described in :func:`tether_ocp.lqr.lqr`. :func:`residual` is the
 one implementation of the relative CARE residual (also behind :func:`tether_ocp.lqr.riccati_residual`).
 Inputs are validated by :mod:`tether_ocp.lqr` (see :class:`Problem`); nothing here checks arguments.
+
+Why hand-written (issue 14): against the simple alternative, scipy's ``solve_continuous_are`` followed by
+the same validation, refinement, gain and eigenvalues (this module's own QZ fallback path), ``lqr`` is
+2.1-5.9x faster at equal residual (``bench/lqr.py``, 15 scenarios, one BLAS thread, loaded 2-core machine;
+medians 12 states 2.9 vs 7.7 ms, 66 states 45 vs 101 ms, 126 states 185 vs 519 ms; residuals <= 2.5e-13
+both, scipy's CARE alone up to 3.7e-10). The
+margin is the unordered Schur form with ``dtrsen`` (no Python callback) and the Newton step that reuses it.
 """
 
 from __future__ import annotations

@@ -5,26 +5,30 @@ optimal closed-loop trajectory out.
 One entry point, :func:`solve_riccati_flow`. Methods (the co-state split ``λ = S x − s`` and the
 equations are in :mod:`tether_ocp.finite_horizon`). ``"exact"`` propagates the Riccati solution of
 the system augmented by a constant state, ``x̃ = (x, 1)``, ``S̃ = [[S, −s], [−sᵀ, c]]`` (so S, s
-and c come out of one matrix equation), with the exact flow map of the Riccati equation over a step
-``δ`` (``τ = t_f − t``)::
-
-    S̃(τ + δ) = Q_δ + A_δᵀ S̃(τ) [I + G_δ S̃(τ)]⁻¹ A_δ,
-
-where ``(A_δ, G_δ, Q_δ)`` is the scattering form of the Hamiltonian matrix exponential over ``δ``,
-built from ``e^{Hδ/2^k}`` on a short substep and ``k`` exact doublings (see :func:`_scattering`).
-Only bounded, PSD quantities are combined, so it is stable for any horizon and any stiffness,
-needs no algebraic Riccati solution (unstabilizable modes are fine), and is exact between grid
-points too (dense output by one more flow map). A callable ``z_r`` keeps the exact ``S(t)`` and
-integrates ``s, c`` backward with Radau (costly: one flow-map evaluation per right-hand side).
-The classical alternative ``S = S∞ + Δ`` about the stabilizing algebraic solution was tried and
-dropped: when weakly controlled slow modes make ``‖S∞‖ ≫ ‖S(t)‖`` (orbital-rate modes under
-aerodynamic control), the residual floor of the computed ``S∞`` (≈ ε‖S∞‖²‖G‖) drives an error of
-order ``τ·residual`` (6e-7 relative at τ = 10 s on the 66-state stand-in of ``bench/riccati.py``, against 5e-13 here).
+and c come out of one matrix equation), exactly from grid point to grid point (``τ = t_f − t``) by
+the Davison–Maki step: with ``Φ = e^{−H̃δ}`` of the Hamiltonian ``H̃ = [[Ã, −G̃], [−Q̃, −Ãᵀ]]``
+(:func:`scipy.linalg.expm`, one per distinct step length), ``S̃ ← (Φ₂₁ + Φ₂₂S̃)(Φ₁₁ + Φ₁₂S̃)⁻¹``,
+restarted every step. A step of growth ``e^{ρδ}`` (ρ the largest ``|Re λ(H̃)|``) above ``e^12`` is
+split into substeps; a problem that would need more than 8 per grid step (stiff modes on long
+steps) uses the scattering form of the flow map instead, ``S̃ ← Q_δ + A_δᵀ S̃ [I + G_δ S̃]⁻¹ A_δ``
+built by exact doublings (:func:`_scattering`), which combines only bounded PSD quantities and so
+costs ``log2(ρδ)`` doublings for any stiffness. Measured (``bench/riccati.py``, n = 1, 10, 20 on the
+laws' 5 s and 10 s grids over 3000 s, interleaved, one BLAS thread, loaded machine): Davison–Maki is as
+fast or slightly faster (scattering / Davison–Maki time 1.01–1.18, median 1.07) and they agree to 1e-12 – 5e-11
+(the 1-ulp conditioning floor of S is 1e-13 – 4e-12), so the simpler step is the default and the
+scattering form is kept only for that stiff fallback (and :mod:`tether_ocp.tvlqr`'s frozen steps).
+Both are exact between grid points too (dense output by one more step). A callable ``z_r`` keeps
+the exact ``S(t)`` and integrates ``s, c`` backward with Radau (one dense evaluation per right-hand
+side). The classical alternative ``S = S∞ + Δ`` about the stabilizing algebraic solution was tried
+and dropped: when weakly controlled slow modes make ``‖S∞‖ ≫ ‖S(t)‖`` (orbital-rate modes under
+aerodynamic control), the residual floor of the computed ``S∞`` drives an error of order
+``τ·residual``.
 ``"ode"`` integrates the vectorized augmented Riccati equation backward with Radau (analytic
 Jacobian, rtol 1e-10), symmetrized; its Jacobian has ``(n+1)⁴`` entries, so it is meant for small
 models and as a cross-check.
 
-References: E. K.-W. Chu, H.-Y. Fan, W.-W. Lin, "A structure-preserving doubling algorithm for
+References: E. J. Davison and M. C. Maki, IEEE TAC 18(1), 1973, and C. S. Kenney and R. B. Leipnik,
+IEEE TAC 30(10), 1985 (the restarted step); E. K.-W. Chu, H.-Y. Fan, W.-W. Lin, "A structure-preserving doubling algorithm for
 continuous-time algebraic Riccati equations", Linear Algebra Appl. 396, 2005 (the doubling
 formulas); N. J. Higham, SIAM J. Matrix Anal. Appl. 26(4), 2005 (the Padé degree of the substep's
 exponential, :func:`tether_ocp.discretize._expm_small`).
@@ -40,11 +44,17 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.integrate import solve_ivp
 
-from .discretize import _expm_small
+from .discretize import _expm_small, expm
 
 __all__: list[str] = []  # private kernel; entry point: solve_riccati_flow
 
 _RTOL = 1e-10  # Radau tolerance of the "ode" method and of the callable-z_r co-state integration
+#: Largest ρ(H̃)·δ of one Davison–Maki substep (ρ the largest |Re λ| of the Hamiltonian): its growth e^{ρδ} bounds
+#: the step's rounding error; at ρδ ≈ 10 (n = 1, 10 s steps) it agrees with the scattering form to 4e-11.
+_DM_GROWTH = 12.0
+#: More substeps than this per grid step (a stiff problem on long steps) and the scattering form with doubling,
+#: whose cost grows only as log2(ρδ), is used instead.
+_DM_MAX_SUBSTEPS = 8
 
 
 def solve_riccati_flow(method, A, B, Q, R, G, S_f, z_f, z_r, t0, t_f, tau):
@@ -130,37 +140,105 @@ def _split(St: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
 
 
 # ---------------------------------------------------------------- exact method
+class _DavisonMaki:
+    """The Davison–Maki step: ``Φ = e^{−H̃δ/k}`` (scipy's expm), then ``k`` times ``X = Φ₁₁ + Φ₁₂S̃``,
+    ``S̃ ← (Φ₂₁ + Φ₂₂S̃) X⁻¹``; the closed loop moves ``x̃_b = X⁻¹ x̃_a`` over each substep. ``k`` keeps
+    ``ρ(H̃)·δ/k ≤ _DM_GROWTH`` (the step's growth e^{ρδ/k} bounds its rounding error)."""
+
+    name = "Davison–Maki (Hamiltonian exponential, one per step length)"
+
+    def __init__(self, H: np.ndarray, rho: float, quantum: float):
+        self.H, self.rho, self.quantum, self.N = H, rho, quantum, H.shape[0] // 2
+        self._phi = lru_cache(maxsize=256)(self._phi_q)
+
+    def substeps(self, delta: float) -> int:
+        return max(1, math.ceil(self.rho * delta / _DM_GROWTH))
+
+    def _phi_q(self, steps: int) -> tuple[tuple[np.ndarray, ...], int]:
+        delta = steps * self.quantum
+        k = self.substeps(delta)
+        Phi, N = expm(self.H * (-delta / k)), self.N
+        return tuple(np.ascontiguousarray(b) for b in (Phi[:N, :N], Phi[:N, N:], Phi[N:, :N], Phi[N:, N:])), k
+
+    def advance(self, St: np.ndarray, delta: float, Xs: list | None = None) -> np.ndarray:
+        """S̃ at the earlier time, from S̃ at the later one; the substeps' X appended to `Xs` if given."""
+        (P11, P12, P21, P22), k = self._phi(round(delta / self.quantum))
+        for _ in range(k):
+            X = P11 + P12 @ St
+            try:
+                St = np.linalg.solve(X.T, (P21 + P22 @ St).T).T
+            except np.linalg.LinAlgError:  # an overflowing S̃ (an unreachable unstable mode): reported by the caller
+                St = np.full_like(St, np.nan)
+            St = 0.5 * (St + St.T)
+            if Xs is not None:
+                Xs.append(X)
+        return St
+
+    def transition(self, St_b: np.ndarray, delta: float, x: np.ndarray) -> np.ndarray:
+        Xs: list[np.ndarray] = []
+        self.advance(St_b, delta, Xs)
+        for X in reversed(Xs):
+            x = np.linalg.solve(X, x)
+        return x
+
+
+class _Scattering:
+    """The scattering form with doubling (:func:`_scattering`): the fallback for stiff steps (see _DM_MAX_SUBSTEPS)."""
+
+    name = "Hamiltonian scattering form with doubling"
+
+    def __init__(self, At: np.ndarray, Gt: np.ndarray, Qt: np.ndarray, quantum: float):
+        self.quantum = quantum
+        self._map = lru_cache(maxsize=256)(lambda steps: _scattering(At, Gt, Qt, steps * quantum))
+
+    def flow_map(self, delta: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return self._map(round(delta / self.quantum))
+
+    def advance(self, St: np.ndarray, delta: float) -> np.ndarray:
+        return _flow(St, *self.flow_map(delta))
+
+    def transition(self, St_b: np.ndarray, delta: float, x: np.ndarray) -> np.ndarray:
+        Ad, Gd, _ = self.flow_map(delta)  # x̃_b = [I + G_δ S̃(t_b)]⁻¹ A_δ x̃_a
+        return np.linalg.solve(np.eye(len(x)) + Gd @ St_b, Ad @ x)
+
+
+def _stepper(At, Gt, Qt, tau, quantum):
+    """Davison–Maki unless a grid step would need more than _DM_MAX_SUBSTEPS substeps: then the scattering form."""
+    H = np.block([[At, -Gt], [-Qt, -At.T]])
+    with np.errstate(all="ignore"):
+        lam = np.linalg.eigvals(H) if np.all(np.isfinite(H)) else np.array([np.inf])
+    rho = float(np.max(np.abs(lam.real))) if np.all(np.isfinite(lam)) else math.inf
+    widest = float(np.max(np.diff(tau))) if len(tau) > 1 else 0.0
+    if math.isfinite(rho) and math.ceil(rho * widest / _DM_GROWTH) <= _DM_MAX_SUBSTEPS:
+        return _DavisonMaki(H, rho, quantum)
+    return _Scattering(At, Gt, Qt, quantum)
+
+
 def _exact_flow(A, G, Q, S_f, z_f, z_const, t0, t_f, tau):
-    """The augmented grid ``S̃(τ_j)``, the (cached) flow map over a step and the dense ``S̃(t)``."""
+    """The augmented grid ``S̃(τ_j)``, the stepper (Davison–Maki or the scattering fallback) and the dense ``S̃(t)``."""
     At, Gt, Qt, Sft = _augment(A, G, Q, z_const, S_f, z_f)
     quantum = 4.0 * float(np.spacing(max(abs(t0), abs(t_f), tau[-1])))  # times are known to ~1 ulp
-
-    @lru_cache(maxsize=256)
-    def flow_map_q(steps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        return _scattering(At, Gt, Qt, steps * quantum)
-
-    def flow_map(delta: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        return flow_map_q(round(delta / quantum))
-
+    step = _stepper(At, Gt, Qt, tau, quantum)
     St_grid = [Sft]
-    for j in range(1, len(tau)):
-        St_grid.append(_flow(St_grid[-1], *flow_map(float(tau[j] - tau[j - 1]))))
+    with np.errstate(over="ignore", invalid="ignore"):  # an overflow (an unreachable unstable mode) is reported
+        for j in range(1, len(tau)):
+            St_grid.append(step.advance(St_grid[-1], float(tau[j] - tau[j - 1])))
 
     @lru_cache(maxsize=32)  # Radau re-evaluates the same stage times during its Newton iterations
     def dense_aug(t: float) -> np.ndarray:
         ta = t_f - t
         j = max(0, int(np.searchsorted(tau, ta, side="right")) - 1)
         delta = ta - tau[j]
-        return St_grid[j] if round(delta / quantum) == 0 else _flow(St_grid[j], *flow_map(float(delta)))
+        return St_grid[j] if round(delta / quantum) == 0 else step.advance(St_grid[j], float(delta))
 
-    return St_grid, flow_map, dense_aug
+    return St_grid, step, dense_aug
 
 
 def _exact(A, B, Q, R, G, S_f, z_f, z_r, t0, t_f, tau):
     """The exact flow map (``"exact"``): (grid, dense, trajectory, ok, msg); see the module docstring."""
     n = A.shape[0]
     z_const = z_r if isinstance(z_r, np.ndarray) else None
-    St_grid, flow_map, dense_aug = _exact_flow(A, G, Q, S_f, z_f, z_const, t0, t_f, tau)
+    St_grid, step, dense_aug = _exact_flow(A, G, Q, S_f, z_f, z_const, t0, t_f, tau)
     if z_r is not None and z_const is None:
         return _exact_callable_reference(A, Q, G, S_f, z_f, z_r, t_f, tau, St_grid, dense_aug)
 
@@ -170,13 +248,12 @@ def _exact(A, B, Q, R, G, S_f, z_f, z_r, t0, t_f, tau):
     RiBt = np.linalg.solve(R, np.hstack([B.T, np.zeros((B.shape[1], 1))]))  # R⁻¹B̃ᵀ
 
     def trajectory(ts: np.ndarray, x0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        # exact closed-loop transition t_a → t_b of x̃ = (x, 1): x̃_b = [I + G_δ S̃(t_b)]⁻¹ A_δ x̃_a
+        # exact closed-loop transition t_a → t_b of x̃ = (x, 1) (see the stepper's `transition`)
         xs, us, x, t_prev = [], [], np.append(x0, 1.0), t0
         for tb in map(float, ts):
             St = dense_aug(tb)
             if tb > t_prev:
-                Ad, Gd, _ = flow_map(tb - t_prev)
-                x = np.linalg.solve(np.eye(n + 1) + Gd @ St, Ad @ x)
+                x = step.transition(St, tb - t_prev, x)
                 x[n] = 1.0
             xs.append(x[:n].copy())
             us.append(-RiBt @ St @ x)
@@ -184,7 +261,7 @@ def _exact(A, B, Q, R, G, S_f, z_f, z_r, t0, t_f, tau):
         return np.array(xs), np.array(us)
 
     grid = [_split(St) for St in St_grid]
-    return grid, dense, trajectory, True, "exact Riccati flow map (Hamiltonian scattering form with doubling)"
+    return grid, dense, trajectory, True, f"exact Riccati flow map ({step.name})"
 
 
 def _exact_callable_reference(A, Q, G, S_f, z_f, z_r, t_f, tau, St_grid, dense_aug):

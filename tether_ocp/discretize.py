@@ -172,14 +172,14 @@ _PADE9 = (17643225600.0, 8821612800.0, 2075673600.0, 302702400.0, 30270240.0, 21
 def _expm_small(X: np.ndarray) -> np.ndarray:
     """``e^X`` by the [9/9] Padé approximant, accurate to roundoff for ‖X‖₁ ≤ 2.1 (Higham 2005, θ₉); no scaling.
 
-    numpy-only on purpose, for the Riccati flow map (:mod:`tether_ocp._riccati_flow`, whose substep
-    has ‖X‖₁ ≤ 1). Measured (median per call, ‖X‖₁ = 1, 2 cores shared, load 3.5) with the default
-    OpenBLAS threads: n = 13: 0.12 ms here against 16.0 ms for :func:`scipy.linalg.expm`; n = 26:
-    0.20 vs 16.0 ms; n = 44: 0.37 vs 16.0 ms (numpy's and scipy's bundled OpenBLAS thread pools
-    contend for the cores); n = 134: 43 vs 21 ms; n = 254: 206 vs 340 ms. With one BLAS thread both
-    are alike (n = 13: 0.21 vs 0.12 ms; n = 26: 0.20 vs 0.21 ms; n = 254: 46 vs 40 ms), and on the
-    finite-horizon solve with default threads scipy's made ``finite_horizon_lq`` 2-3x slower (n = 3,
-    12). Results agree with scipy's to 1e-15 relative. :func:`expm` (scipy) stays the general one.
+    numpy-only on purpose, for the scattering form of the Riccati flow map (:mod:`tether_ocp._riccati_flow`'s
+    stiff fallback, and :mod:`tether_ocp.tvlqr`, which forms one per step), whose substep has ‖X‖₁ ≤ 1.
+    Re-measured for issue 14 (median per call, ‖X‖₁ = 1, 2 cores shared by 6 sessions, load 6-7), default
+    OpenBLAS threads: n = 14: 0.13 ms here vs 0.05 ms for :func:`scipy.linalg.expm`; n = 26: 0.13 vs
+    28 ms (numpy's and scipy's bundled OpenBLAS thread pools contend); n = 134: 667 vs 288 ms; n = 254:
+    401 vs 252 ms. One BLAS thread: alike (n = 26: 0.22 vs 0.14 ms; n = 134: 12.6 vs 12.2 ms). The
+    contention case at n = 26 is the margin that keeps it for the per-step use; the Davison–Maki step,
+    one exponential per step length, uses :func:`expm` (scipy). Agrees with scipy's to 1e-15.
     """
     b = _PADE9
     I = np.eye(len(X))  # noqa: E741

@@ -28,8 +28,9 @@ with ``λ = S x + s`` the terminal condition ``λ(t_f) = S_f x_f − S_f z_f`` f
 ``λ0 = S(t0) x0 − s(t0)``. (Eq. 23's differential equation is homogeneous for ``z_r = 0`` and is the
 same under either sign, so only the boundary condition decides.)
 
-Methods: ``"exact"`` (the exact flow map of the Riccati equation, Hamiltonian scattering form with
-doubling; stable for any horizon and stiffness, exact between grid points) and ``"ode"`` (Radau on
+Methods: ``"exact"`` (the exact flow map of the Riccati equation from grid point to grid point: the
+Davison–Maki step with the Hamiltonian exponential, or for stiff problems on long steps the scattering
+form with doubling, chosen automatically; exact between grid points) and ``"ode"`` (Radau on
 the vectorized equation; small models, a cross-check); ``"auto"`` is ``"exact"``, which applies to
 every problem accepted. The kernel is :mod:`tether_ocp._riccati_flow`, where the methods are
 described; this module holds the API and the argument validation (:mod:`tether_ocp.validation`).
@@ -312,8 +313,9 @@ def finite_horizon_lq(
     t0 : float, default 0.0
         Initial time (s).
     method : {"auto", "exact", "ode"}, default "auto"
-        ``"exact"``: the exact flow map of the Riccati equation (Hamiltonian exponential in
-        scattering form with doubling), step by step along the grid. ``"ode"``: Radau on the
+        ``"exact"``: the exact flow map of the Riccati equation (the Davison–Maki step with the
+        Hamiltonian exponential; the scattering form with doubling for stiff problems on long steps),
+        step by step along the grid. ``"ode"``: Radau on the
         vectorized Riccati equation (small models; a cross-check). ``"auto"``: ``"exact"``.
     grid_step : float, optional
         Spacing (s) of the stored grid, laid backward from ``t_f`` (the first interval may be

@@ -1,24 +1,16 @@
 """Nonlinear simulation of a built model under any controller, with CasADi integrators (CVODES).
 
-In: a :class:`~tether_ocp.model.TetherModel`, an initial state, a final time and a controller.
-Out: a :class:`~tether_ocp.trajectory.Trajectory` with ``t`` (n_t,), ``x`` (n_t, nx), ``u`` (the
-applied input) and ``u_commanded`` (n_t, nu) and the model's outputs along it (numpy, SI units, time
-on the first axis).
+In: a :class:`~tether_ocp.model.TetherModel`, an initial state, a final time and a controller. Out: a
+:class:`~tether_ocp.trajectory.Trajectory` with ``t`` (n_t,), ``x`` (n_t, nx), ``u`` (applied) and
+``u_commanded`` (n_t, nu) and the model's outputs (numpy, SI units, time on the first axis).
 
-Controllers (:mod:`tether_ocp.feedback`)
-----------------------------------------
-* ``None``: the constant control `u` (zeros by default): one integrator call over the whole grid.
-* :class:`~tether_ocp.feedback.StateFeedback` ``u = u_eq - K (x - x_eq)`` or
-  :class:`~tether_ocp.feedback.TimeVaryingFeedback`, with optional actuator limits: the law and the
-  saturation are embedded in the symbolic right-hand side (continuous feedback, compiled once).
-* any :class:`~tether_ocp.feedback.SampledController` (``sample_time`` in s and
-  ``__call__(t, x) -> u``): called at every sample and held constant in between (zero-order
-  hold), e.g. :class:`tether_ocp.mpc.LinearMPC`. Optional ``limits`` saturate what it commands, as
-  a real actuator would.
+Controllers (:mod:`tether_ocp.feedback`): ``None``, the constant control `u` (one integrator call over the
+grid); a ``StateFeedback`` ``u = u_eq - K (x - x_eq)`` or ``TimeVaryingFeedback`` with optional limits,
+embedded in the symbolic right-hand side; any ``SampledController`` (``sample_time`` in s, ``(t, x) -> u``,
+e.g. :class:`tether_ocp.mpc.LinearMPC`), held between samples, its command saturated by ``limits``.
 
-CVODES (Adams by default; BDF on request). Default tolerances (rtol 1e-10 with per-state absolute
-tolerances from the states' scales) keep the error below 1e-6 of the excursion over two orbits
-(checked in ``tests/test_simulation.py``).
+CVODES (Adams; BDF for embedded laws). Default tolerances (rtol 1e-10, per-state absolute ones) keep
+the error below 1e-6 of the excursion over two orbits (``tests/test_simulation.py``).
 """
 
 from __future__ import annotations
@@ -30,6 +22,7 @@ from typing import Callable
 import casadi as ca
 import numpy as np
 
+from . import _compiled
 from .errors import ParameterError
 from .feedback import ActuatorLimits, SampledController, StateFeedback, TimeVaryingFeedback
 from .model import _VECTOR_OUTPUTS, TetherModel
@@ -114,8 +107,6 @@ class StopWhen:
 #: CVODES step budget per call after a failed run (the interval-by-interval retry and the bisection): near the
 #: range's edge the guard's NaN is a recoverable failure, and CVODES would creep towards the edge until its budget.
 _RETRY_STEPS = 20000
-
-
 #: Smallest CVODES step (s; of the unit interval in the bisection) with the range checked: (first pass, after a failure).
 #: Without a floor CVODES treats the guard's NaN as recoverable and creeps to the edge in steps down to 1e-17 s until
 #: its budget is spent (a 30 deg elevator held until Theta passes 85 deg at 3.7 s: 22 s; 0.07-0.2 s with the floors,
@@ -141,12 +132,16 @@ def default_abstol(model: TetherModel) -> np.ndarray:
     return tol
 
 
-def _integrator(model: TetherModel, rhs_x, p_sym, grid, rtol, max_step, method="adams", max_steps=500000, min_step=0.0):
+def _integrator(model: TetherModel, rhs_x, p_sym, grid, rtol, max_step, method="adams", max_steps=500000, min_step=0.0,
+                compile_=False):
     # Scale the state so that one scalar absolute tolerance fits every unit (CVODES takes a scalar).
     scale = default_abstol(model) / 1e-12
     z = ca.SX.sym("z", model.nx)
     ode = ca.substitute(rhs_x, model.x_sym, z * scale) / scale
     dae = {"x": z, "p": p_sym, "t": model.t_sym, "ode": ode}
+    if compile_:  # the same expression as C (and its Jacobian, for BDF), cached on disk; None without a compiler
+        e = ca.SX(0, 1)
+        dae = _compiled.compiled(ca.Function("tether_ode", [model.t_sym, z, e, p_sym, e], [ode, e, e, e], ca.dyn_in(), ca.dyn_out())) or dae
     opts = {"abstol": 1e-12, "reltol": rtol, "max_num_steps": max_steps, "linear_multistep_method": method,
             "show_eval_warnings": False}  # the range guard's NaN (simulate's Notes) is an expected failure
     if method == "adams":  # non-stiff: the tether's axial and transverse modes are lightly damped oscillations to resolve
@@ -174,6 +169,7 @@ def simulate(
     method: str = "auto",
     progress: Callable[[str], None] | None = None,
     stop_when: StopWhen | None = StopWhen(),
+    compiled: bool = False,
 ) -> Trajectory:
     """Integrate the nonlinear model from `x0` over [0, `t_final`].
 
@@ -214,6 +210,10 @@ def simulate(
         ``StopWhen()``: |Theta|, |phi_j| < 85 deg, body rates < 1 rad/s, segments longer than 0.1 of
         their length. ``None`` switches the check off: CVODES then runs until it gives up (up to
         500 000 steps per call), e.g. to integrate through a tumble on purpose.
+    compiled : bool
+        Integrate a C compilation of the right-hand side (and its Jacobian), built once per expression and
+        cached on disk (:mod:`tether_ocp._compiled`; ``TETHER_OCP_CACHE`` sets the directory). Without a C
+        compiler the interpreted one is used. See the Notes for when it pays.
 
     Returns
     -------
@@ -233,16 +233,18 @@ def simulate(
 
     Notes
     -----
-    The range check costs nothing measurable and leaves every run that stays inside bitwise as
-    before: the right-hand side given to CVODES is ``if_else(all ratios < 1, f, NaN)``, which equals
-    ``f`` inside the range, so the one-shot integration over the whole grid and its step sequence are
-    unchanged (measured: within the timing noise, about 1 %, on the two-orbit n = 1 and n = 5 runs of
-    ``bench/model.py`` and the station-keeping closed loops). Outside the range the NaN makes CVODES
-    fail within a few steps of the crossing, instead of after up to 500 000 steps of a tumble; the run
-    is then integrated again interval by interval up to the failing interval, and the crossing is
-    located by bisection (to 2^-14 of an output interval). This is solve_ivp's terminal event without
-    an event function, and unlike a check on the output grid it also catches a crossing between
-    samples. CasADi's integrator event support ("zero", experimental) was not used.
+    The range check costs nothing measurable (about 1 % on ``bench/model.py``) and leaves every run
+    that stays inside bitwise as before: CVODES integrates ``if_else(all ratios < 1, f, NaN)``, equal to
+    ``f`` inside. Outside, the NaN makes CVODES fail within a few steps of the crossing (not after up to
+    500 000 steps of a tumble); the run is integrated again interval by interval up to the failing one,
+    and the crossing is located by bisection (to 2^-14 of an output interval): solve_ivp's terminal
+    event without an event function, which also catches a crossing between samples.
+
+    ``compiled=True`` gives bitwise the same trajectory, 1.2-1.5x faster (two-orbit runs, n = 1 and 5:
+    CasADi's per-call overhead and CVODES's own work dominate once f is compiled), after a build of
+    2-15 s per expression on first use (n = 1-5; more for large n; the gains and limits are constants of
+    the expression, so a new law or model means a new build). It pays
+    when one model and law run many times (initial-state sweeps) or for long runs, not for one short run.
     """
     if not isinstance(model, TetherModel):
         raise ParameterError(f"`model` must be a TetherModel; got {type(model).__name__}.")
@@ -256,7 +258,9 @@ def simulate(
     if method == "auto":
         method = "bdf" if isinstance(controller, (StateFeedback, TimeVaryingFeedback)) else "adams"
     grid = _output_grid(t_final, t_eval, dt_output)
-    run = _Run(model, x0, grid, rtol, max_step, method, _time.perf_counter(), stop_when)
+    if not isinstance(compiled, bool):
+        raise ParameterError(f"`compiled` must be True or False; got {compiled!r}.")
+    run = _Run(model, x0, grid, rtol, max_step, method, _time.perf_counter(), stop_when, compiled)
     if controller is None:
         return run.constant(model.check_input(u))
     if isinstance(controller, (StateFeedback, TimeVaryingFeedback)):
@@ -282,13 +286,16 @@ def _output_grid(t_final: float, t_eval, dt_output: float) -> np.ndarray:
 class _Run:
     """One simulation: the model, the start, the output grid, the integrator settings and the range."""
 
-    def __init__(self, model, x0, grid, rtol, max_step, method, start, stop_when):
+    def __init__(self, model, x0, grid, rtol, max_step, method, start, stop_when, compiled):
         self.model, self.x0, self.grid, self.rtol, self.max_step, self.method, self.start = model, x0, grid, rtol, max_step, method, start
         self.ratios, self.what = stop_when.checks(model) if stop_when is not None else (None, ())
+        self.compiled = compiled
 
     def integrator(self, rhs, p_sym, grid, max_steps=500000):
-        floor = _MIN_STEP[max_steps == _RETRY_STEPS] if self.ratios is not None else 0.0
-        return _integrator(self.model, rhs, p_sym, grid, self.rtol, self.max_step, self.method, max_steps, floor)
+        retry = max_steps == _RETRY_STEPS  # after a failure: interpreted (a one-off run would not repay the build)
+        floor = _MIN_STEP[retry] if self.ratios is not None else 0.0
+        return _integrator(self.model, rhs, p_sym, grid, self.rtol, self.max_step, self.method, max_steps, floor,
+                           self.compiled and not retry)
 
     def guarded(self, rhs):
         """`rhs` with one row NaN outside the range, so that CVODES stops at the crossing. For BDF the row is one whose
@@ -305,9 +312,7 @@ class _Run:
 
     def outside(self, x, t: float) -> str:
         """The message for a state at (or beyond) the edge of the range, or '' when it is well inside."""
-        if self.ratios is None:
-            return ""
-        r = np.array(self.ratios(x)).ravel()
+        r = np.array(self.ratios(x)).ravel() if self.ratios is not None else np.zeros(1)
         k = int(np.argmax(r))
         if not r[k] >= 1 - 1e-3:
             return ""
@@ -439,15 +444,9 @@ class _Run:
         m = self.model
         wall = _time.perf_counter() - self.start
         outs = m.outputs.map(grid.size)(xs.T, Ua.T, grid[None, :])
-        outputs = {}
-        for name, val in zip(m.outputs.name_out(), outs):
-            a = np.array(val)
-            if name == "positions":
-                outputs[name] = a.reshape(3, grid.size, m.n_segments).transpose(1, 0, 2)
-            elif name in _VECTOR_OUTPUTS:
-                outputs[name] = a.T.copy()
-            else:
-                outputs[name] = a.ravel()
+        outputs = {name: (a.reshape(3, grid.size, m.n_segments).transpose(1, 0, 2) if name == "positions" else
+                          a.T.copy() if name in _VECTOR_OUTPUTS else a.ravel())
+                   for name, a in ((name, np.array(val)) for name, val in zip(m.outputs.name_out(), outs))}
         return Trajectory(t=grid, x=xs, u=Ua, u_commanded=Uc, outputs=outputs, state_names=m.state_names,
                           input_names=m.input_names, state_units=m.state_units, input_units=m.input_units, success=success,
                           message=message or f"integrated ({kind})", wall_time=wall, info={"kind": kind},
