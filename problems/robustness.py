@@ -424,7 +424,7 @@ def figures(summary: Summary):
     s = summary.record
     groups = [(g, xl, title, thr) for g, xl, title, thr in (
         ("sk", "transient ratio, last quarter / first orbit (-)", f"Station keeping ({s['config']['orbits']:g} orbits)", sk.DAMPED_RATIO),
-        ("m1", "final miss, max of theta_1, phi_1 (deg)", "Maneuver 1 (+1 deg in 2000 s)", 0.1))
+        ("m1", r"final miss, max of $\theta_1$, $\phi_1$ [deg]", "Maneuver 1 (+1 deg in 2000 s)", 0.1))
         if any(c.lower().startswith(g) for c in s["controllers"])]
     fig, axes = plt.subplots(1, len(groups), figsize=(6 * len(groups), 4.8), squeeze=False)
     for ax, (g, xl, title, thr) in zip(axes[0], groups):
@@ -444,6 +444,19 @@ def figures(summary: Summary):
     yield "success_vs_parameter.png", success_panel(s)
 
 
+#: axis label and panel title of each uncertainty in the figures (words and symbols, not the config's keys)
+AXIS_WORDS = {"density_factor": (r"density factor $k_\rho$", "Atmospheric density scale"),
+              "scale_height_factor": (r"scale-height factor $k_H$", "Density scale height"),
+              "Cm_alpha": (r"pitch stiffness $C_{m\alpha}$", r"Pitch stiffness $C_{m\alpha}$"),
+              "lift_slope_factor": (r"lift-slope factor $k_{C_{z\alpha}}$", "Lift and side-force slopes"),
+              "drag_factor": (r"drag factor $k_{C_D}$", "Vehicle drag coefficient"),
+              "EA_factor": (r"stiffness factor $k_{EA}$", "Tether axial stiffness EA"),
+              "mass_factor": (r"mass factor $k_m$", "Vehicle mass"), "inertia_factor": (r"inertia factor $k_I$", "Vehicle inertias"),
+              "impulse_size": (r"impulse size $k_{imp}$", "Initial impulse size"),
+              "impulse_tether_dir": (r"tether-rate direction $\psi_t$", "Direction of the tether-rate impulse"),
+              "impulse_body_dir": (r"body-rate direction $\psi_b$", "Direction of the body-rate impulse")}
+
+
 def success_panel(s: dict):
     import matplotlib.pyplot as plt
     us = s["config"]["uncertainties"]
@@ -457,7 +470,8 @@ def success_panel(s: dict):
                 e = np.asarray(d["edges"])
                 mid = 0.5 * (e[1:] + e[:-1])
                 ax.plot(mid, [np.nan if v is None else v for v in d["success_rate"]], "o-", ms=3, label=c)
-        ax.set(xlabel=f"{u['name']} ({u['unit']})", ylabel="success rate in decile (-)", title=u["title"] or u["name"], ylim=(-0.05, 1.05))
+        label, title = AXIS_WORDS.get(u["name"], (u["name"], u["title"] or u["name"]))
+        ax.set(xlabel=f"{label} [{u['unit']}]", ylabel="success rate in decile [-]", title=title, ylim=(-0.05, 1.05))
         ax.grid(alpha=0.3)
     for ax in list(axes.flat)[len(us):]:
         ax.axis("off")
