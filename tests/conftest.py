@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import functools
+import importlib.util
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -28,3 +31,18 @@ def paper_perturbation(model, x_eq: np.ndarray) -> np.ndarray:
 @pytest.fixture(scope="session")
 def n1_aero():
     return model_and_equilibrium(1, "aero")
+
+
+PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
+
+
+def load_problem(name: str, *, cached: bool = False):
+    """A study script of problems/ as a module, registered in sys.modules (dataclasses look their module up there);
+    `cached`: reuse one already loaded (the case runner's workers load a script once)."""
+    if cached and name in sys.modules:
+        return sys.modules[name]
+    spec = importlib.util.spec_from_file_location(name, PROBLEMS / f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[name] = mod
+    spec.loader.exec_module(mod)
+    return mod

@@ -6,11 +6,8 @@ An axes without its own x label passes if it shares its x axis with a labelled o
 history); a categorical axis (text tick labels) needs a label but no unit; a color bar needs its label with a unit.
 """
 
-import importlib.util
 import re
-import sys
 from dataclasses import replace
-from pathlib import Path
 
 import matplotlib
 
@@ -21,17 +18,13 @@ import pytest  # noqa: E402
 
 from tether_ocp.plotting import Curve, Panel, png_bytes, time_histories  # noqa: E402
 
-PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
+from conftest import PROBLEMS, load_problem  # noqa: E402
+
 UNIT = re.compile(r"\[[^\]]+\]|\([^)]+\)")
 RAW_KEY = re.compile(r"\b[A-Za-z]+[0-9]*_[A-Za-z0-9_]+\b")  # snake_case identifiers: theta_1, miss_at_t_f_deg
 
 
-def load(name):
-    spec = importlib.util.spec_from_file_location(name, PROBLEMS / f"{name}.py")
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[name] = mod  # dataclasses look their module up there
-    spec.loader.exec_module(mod)
-    return mod
+load = load_problem
 
 
 def words(text: str) -> str:

@@ -1,18 +1,18 @@
 """Provenance in every summary.json (issue 16): the code (git commit, dirty tree), the versions, when, how (command
 line, quick or full configuration) and the wall time, all under the one ``provenance`` key; and the units maps."""
 
-import importlib.util
 import json
 import re
 import shutil
 import subprocess
-import sys
 from datetime import datetime, timezone
 from pathlib import Path
 
 import pytest
 
 from tether_ocp.studies import Summary, main, provenance
+
+from conftest import load_problem
 
 ROOT = Path(__file__).resolve().parents[1]
 KEYS = {"tether_ocp", "git_commit", "git_dirty", "casadi", "numpy", "scipy", "osqp", "matplotlib", "python", "machine", "utc_time",
@@ -57,10 +57,7 @@ def test_without_git_the_commit_is_unknown_not_an_error(monkeypatch):
 def test_the_units_maps_name_the_models_units():
     from tether_ocp import build_model, paper_1994
 
-    spec = importlib.util.spec_from_file_location("station_keeping", ROOT / "problems" / "station_keeping.py")
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules["station_keeping"] = mod
-    spec.loader.exec_module(mod)
+    mod = load_problem("station_keeping")
     aero, thrust = build_model(paper_1994(), 1, "aero"), build_model(paper_1994(), 1, "thrust")
     assert mod.UNITS["state_units"] == dict(zip(aero.state_names, aero.state_units))
     assert mod.UNITS["input_units"] == {**dict(zip(aero.input_names, aero.input_units)), **dict(zip(thrust.input_names, thrust.input_units))}

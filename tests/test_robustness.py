@@ -1,10 +1,7 @@
 """The Monte Carlo robustness study (problems/robustness.py): deterministic sampling, perturbed truth models, quick run end to end."""
 
-import importlib.util
 import json
-import sys
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,15 +10,12 @@ from tether_ocp import build_model, find_equilibrium, paper_1994
 from tether_ocp.params import paper_equilibrium_altitude_m
 from tether_ocp.studies import write_results
 
-PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
+from conftest import load_problem
+
 
 
 def load():
-    spec = importlib.util.spec_from_file_location("robustness", PROBLEMS / "robustness.py")
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules["robustness"] = mod  # dataclasses look their module up there
-    spec.loader.exec_module(mod)
-    return mod
+    return load_problem("robustness")
 
 
 R = load()

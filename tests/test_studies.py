@@ -1,25 +1,18 @@
 """A quick run of every study in problems/: ``run(QUICK)`` returns a Summary; its figures and tables are written
 into a temporary results folder."""
 
-import importlib.util
 import json
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from tether_ocp.studies import Summary, to_jsonable, write_results
 
-PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
+from conftest import PROBLEMS, load_problem
 
 
-def load(name):
-    spec = importlib.util.spec_from_file_location(name, PROBLEMS / f"{name}.py")
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[name] = mod  # dataclasses look their module up there
-    spec.loader.exec_module(mod)
-    return mod
+
+load = load_problem
 
 
 @pytest.fixture

@@ -56,6 +56,7 @@ from ._prestabilised_qp import BlockQP, block_model, settings
 from .discretize import discretize_cost, zoh
 from .errors import ControlDesignError, ParameterError
 from .mpc import MPCStep
+from .shrinking_mpc import _pair
 from .validation import (as_bool, as_float, as_int, as_matrix, as_state_space, as_vector, check_bounds, check_choice, check_finite,
                          check_symmetric_pd, check_symmetric_psd, readonly)
 
@@ -63,15 +64,6 @@ if TYPE_CHECKING:
     from .linearization import LinearSystem
 
 __all__ = ["PrestabilisedMPC", "sampled_lqr_gain", "shrinking_blocks"]
-
-
-def _pair(obj: Any, names: tuple[str, str]) -> tuple[Any, Any]:
-    """``(obj.<a>, obj.<b>)`` for an object with those attributes, else `obj` as a pair."""
-    a, b = names
-    if hasattr(obj, a) and hasattr(obj, b):
-        return getattr(obj, a), getattr(obj, b)
-    first, second = obj
-    return first, second
 
 
 def sampled_lqr_gain(A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike, dt: float) -> np.ndarray:
