@@ -64,7 +64,7 @@ def main() -> None:
     rows = []
     t_start = time.perf_counter()
     for n in NS:
-        m = build_model(paper_1994(), n, "thrust")
+        m = build_model(paper_1994(), n, "thrust", tether_mass="none" if n == 1 else "lumped")
         eq = find_equilibrium(m)
         lin = linearize(m, eq)
         Q, R = bryson(max_state_vector(m, eq.x), max_control_vector(m))

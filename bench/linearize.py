@@ -64,7 +64,7 @@ def main() -> None:
     rows = []
     for n in NS:
         t0 = time.perf_counter()
-        m = build_model(paper_1994(), n, "aero")
+        m = build_model(paper_1994(), n, "aero", tether_mass="none" if n == 1 else "lumped")
         t_build = time.perf_counter() - t0
         t0 = time.perf_counter()
         eq = find_equilibrium(m)

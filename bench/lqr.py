@@ -78,7 +78,7 @@ def tether_system(n_segments: int):
     from tether_ocp.lqr import bryson
     from tether_ocp.weights import max_control_vector, max_state_vector
 
-    m = build_model(paper_1994(), n_segments, "thrust")
+    m = build_model(paper_1994(), n_segments, "thrust", tether_mass="none" if n_segments == 1 else "lumped")
     eq = find_equilibrium(m)
     lin = linearize(m, eq)
     Q, R = bryson(max_state_vector(m, eq.x), max_control_vector(m))

@@ -46,7 +46,7 @@ def evaluations() -> None:
     print("| n | nx | f eval (Python call) | compiled f eval (in map) | per state | Jacobian eval (Python call) |")
     print("|---|---|---|---|---|---|")
     for n in EVAL_NS:
-        m = build_model(paper_1994(), n, "aero")
+        m = build_model(paper_1994(), n, "aero", tether_mass="none" if n == 1 else "lumped")
         eq = find_equilibrium(m)
         x0, u0 = eq.x, np.zeros(m.nu)
         t_f = median_time(lambda: m.f(x0, u0))
@@ -91,7 +91,7 @@ def main() -> None:
     rows = []
     t_start = time.perf_counter()
     for n in SIM_NS:
-        m = build_model(paper_1994(), n, "aero")
+        m = build_model(paper_1994(), n, "aero", tether_mass="none" if n == 1 else "lumped")
         eq = find_equilibrium(m)
         for k, (label, x0) in enumerate(initial_states(m, eq.x, N_STATES if n == 1 else 1)):
             rows.append(scenario(m, eq, label, x0, check_reference=(k == 0 and n == 1 and not QUICK)))

@@ -120,7 +120,7 @@ def main() -> None:
     print(f"bench/riccati.py{' --quick' if QUICK else ''}: horizon {HORIZON:g} s; {load_line()}")
     rows = []
     for n, h in SCENARIOS:
-        m = build_model(paper_1994(), n_segments=n, control="aero")
+        m = build_model(paper_1994(), n_segments=n, control="aero", tether_mass="none" if n == 1 else "lumped")
         lin = linearize(m, find_equilibrium(m))
         rows.append(scenario(np.asarray(lin.A), np.asarray(lin.B), n, h, seed=n))
     print(f"\n{load_line()}")

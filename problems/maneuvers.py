@@ -6,10 +6,11 @@ And how does the terminal-only index (Eq. 20) compare with a tracking index (a s
 z_r from the initial to the target position)?
 
 Setup: maneuver 1 changes the in-plane and out-of-plane angles each by 1 deg in 2000 s, maneuver 2
-by 2 deg in 3000 s, with every other state kept at its (initial) equilibrium value; n = 1,
-equatorial circular orbit, still air; aerodynamic and reaction control; faithful and calibrated
-presets. After t_f the vehicle is held at the target by an LQR about the trim found with the
-controls free (the target is not a natural equilibrium).
+by 2 deg in 3000 s, with every other state kept at its (initial) equilibrium value; n = 1 with the
+paper's massless, drag-free tether (``tether_mass="none"``), equatorial circular orbit, still air;
+aerodynamic and reaction control; faithful and calibrated presets. After t_f the vehicle is held at
+the target by an LQR about the trim found with the controls free (the target is not a natural
+equilibrium).
 
 Reproduces: Figs. 12-17 (tether angles, stretch, attitude) and Fig. 18 (controls). Writes
 ``results/maneuvers/``. Each (preset, maneuver, control, index) is one case of the case runner
@@ -111,7 +112,7 @@ def maneuver_case(case: Case) -> dict:
 
 def run_case(preset, maneuver, control, index, cfg: Case):
     """One maneuver on the nonlinear model: the terminal (or tracking) LQ law to t_f, then the LQR hold about the trim."""
-    model = build_model(PRESETS[preset](), 1, control)
+    model = build_model(PRESETS[preset](), 1, control, tether_mass="none")  # the paper's massless, drag-free tether
     if model.time_varying:
         raise ValueError("the maneuver study assumes a time-invariant model (equatorial orbit, still air)")
     eq = find_equilibrium(model)

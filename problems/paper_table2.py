@@ -5,8 +5,10 @@ No & Cochran (1994) printed in Table 2 and to their equilibrium (x = -24.55 km, 
 Which values of the inputs the paper leaves open (the atmosphere near the vehicle) or that
 Table 2 contradicts (the pitch stiffness Cm_alpha) reproduce them, found by a least-squares fit?
 
-Setup: equatorial circular orbit of 6578 km, still air, aerodynamic trim at zero deflection, exact
-CasADi linearization; the faithful Table 1 preset and the calibrated preset.
+Setup: the paper's massless, drag-free tether (``tether_mass="none"``), equatorial circular orbit of
+6578 km, still air, aerodynamic trim at zero deflection, exact CasADi linearization; the faithful
+Table 1 preset and the calibrated preset. Among the alternatives, the toolbox's default tether at
+n = 1 (1 kg/km lumped, half of it with its cross-flow drag on the vehicle), with and without drag.
 
 Reproduces: Table 2 (A entry by entry, eigenvalues mode by mode) and, for both presets, the
 linear-vs-nonlinear uncontrolled motion of Figs. 3-5. Writes ``results/paper_table2/``:
@@ -31,6 +33,9 @@ from tether_ocp.plotting import Curve, Panel, eigenvalue_map, time_histories
 from tether_ocp.studies import Progress, Summary, main
 
 NAME = "paper_table2"
+FAITHFUL = "faithful (Table 1, USSA76, cos(phi) in Eq. 5)"
+TETHER_DEFAULT = "the toolbox's default tether: 1 kg/km lumped, half on the vehicle, with cross-flow drag"
+TETHER_NO_DRAG = "the same massive tether without its drag (tether_drag=False)"
 PAPER_NAMES = ("phi", "theta", "eps", "Phi", "Theta", "Psi", "v1", "v2", "v3", "p", "q", "r")
 ZOOM_S, ZOOM_DT = 120.0, 0.25  # s: the finely sampled first two minutes of the pitch panels' insets (the calibrated pitch period is 63 s)
 #: Units of the summary's values whose keys do not name them ("<key>": every key of that dict; [] every element of a list).
@@ -115,11 +120,11 @@ def run(cfg: Config = Config()) -> Summary:
 
 
 def analyse(params):
-    model = build_model(params, 1, "aero")
+    model = build_model(params, 1, "aero", tether_mass="none")  # Table 2's tether: massless, drag-free
     eq = find_equilibrium(model)
     lin = linearize(model, eq)
     modes = modal_analysis(lin)
-    thrust = build_model(params, 1, "thrust")
+    thrust = build_model(params, 1, "thrust", tether_mass="none")
     lin_t = linearize(thrust, find_equilibrium(thrust))
     ctrl = {"aero": controllability(lin), "thrust": controllability(lin_t)}
     return model, eq, lin, modes, ctrl
@@ -200,18 +205,21 @@ def alternatives(base):
     """Numbers for the readings we did not choose (see DESIGN.md), as pitch and tether-mode eigenvalues."""
     out = {}
     cases = {
-        "faithful (Table 1, USSA76, cos(phi) in Eq. 5)": (base, {}),
+        FAITHFUL: (base, {}),
         "Eq. 5 as printed (cos(theta)) [kinematically wrong]": (base, {"theta_kinematics": "paper_eq5"}),
         "pitch arm c instead of c/2 (Cm x 2)": (replace(base, aero=replace(base.aero, Cm_alpha=2 * base.aero.Cm_alpha, Cm_q=2 * base.aero.Cm_q)), {}),
         "Cm_alpha fitted only (USSA76 kept)": (replace(base, aero=replace(base.aero, Cm_alpha=CALIBRATED_VALUES["Cm_alpha"])), {}),
+        TETHER_DEFAULT: (base, {"tether_mass": "lumped"}),
+        TETHER_NO_DRAG: (base, {"tether_mass": "lumped", "tether_drag": False}),
     }
     for name, (p, kw) in cases.items():
-        m = build_model(p, 1, "aero", **kw)
+        m = build_model(p, 1, "aero", **{"tether_mass": "none", **kw})  # the paper's massless, drag-free tether unless the case says
         eq = find_equilibrium(m)
         lin = linearize(m, eq)
         A, _ = to_paper_units(lin)
-        res = {"equilibrium_success": eq.success, "x_km": equilibrium_report(m, eq)["x_km"],
-               "q_dot_Theta": A[10, 4], "q_dot_q": A[10, 10]}
+        eqr = equilibrium_report(m, eq)
+        res = {"equilibrium_success": eq.success, "x_km": eqr["x_km"], "q_dot_Theta": A[10, 4], "q_dot_q": A[10, 10],
+               "theta1_deg": eqr["theta1_deg"], "tether_mass": m.tether_mass, "tether_drag": m.tether_drag}
         for i, mode in match_modes(modal_analysis(lin)):
             res[f"#{i + 1} {mode.label}"] = {"re": mode.eigenvalue.real, "im": mode.eigenvalue.imag}
         out[name] = res
@@ -225,7 +233,8 @@ def tables(summary: Summary) -> dict[str, str]:
 def table_markdown(s: dict) -> str:
     f, c, p = s["equilibrium"], s["calibration"]["equilibrium"], s["paper"]["equilibrium"]
     L = ["# Table 2 of No & Cochran (1994), reproduced", "",
-         "Faithful = Table 1 read as printed, US Standard Atmosphere 1976, still air, Eq. 5 with cos(phi). "
+         "Faithful = Table 1 read as printed, US Standard Atmosphere 1976, still air, Eq. 5 with cos(phi), the paper's "
+         "massless, drag-free tether (`tether_mass=\"none\"`). "
          "Calibrated = `paper_1994_calibrated()`: the same with an exponential atmosphere and Cm_alpha fitted to Table 2. "
          "Units as in Table 2: eps in km, v in km/s, angles in rad, rates in rad/s.", "",
          "## Equilibrium", "", "| quantity | paper | faithful | calibrated |", "|---|---|---|---|",
@@ -285,15 +294,42 @@ def table_markdown(s: dict) -> str:
           "## Alternatives (numbers for the readings not chosen)", ""]
     for name, a in s["alternatives"].items():
         modes = "; ".join(f"{k}: {v['re']:.3e}{v['im']:+.3e}i" for k, v in a.items() if isinstance(v, dict))
-        L.append(f"- **{name}**: x = {a['x_km']:.3f} km, q_dot/Theta = {a['q_dot_Theta']:.4f}, q_dot/q = {a['q_dot_q']:.4f}; {modes}")
+        L.append(f"- **{name}**: x = {a['x_km']:.3f} km, theta_1 = {a['theta1_deg']:.3f} deg, q_dot/Theta = {a['q_dot_Theta']:.4f}, q_dot/q = {a['q_dot_q']:.4f}; {modes}")
     alt = s["alternatives"]
-    key_f, key_5 = "faithful (Table 1, USSA76, cos(phi) in Eq. 5)", "Eq. 5 as printed (cos(theta)) [kinematically wrong]"
+    key_f, key_5 = FAITHFUL, "Eq. 5 as printed (cos(theta)) [kinematically wrong]"
     w_f, w_5 = alt[key_f]["#6 in-plane libration"]["im"], alt[key_5]["#6 in-plane libration"]["im"]
     L += ["", f"Eq. 5 as printed (cos(theta)) moves the in-plane libration frequency from {w_f:.4e} to {w_5:.4e} rad/s "
           f"({100 * (w_5 / w_f - 1):+.1f} %; the paper's {TABLE2_EIGENVALUES[5].imag:.4e} lies between) and leaves the out-of-plane one "
           "unchanged (phi = 0 at the equilibrium). It is kinematically inconsistent with phi_dot = -v2/(sigma + eps) and the "
-          "segment frame (the angle it integrates is not the one whose rate v1 describes), so it stays a reported alternative only.", ""]
+          "segment frame (the angle it integrates is not the one whose rate v1 describes), so it stays a reported alternative only.", "",
+          *tether_paragraph(alt), ""]
     return "\n".join(L)
+
+
+def _by_label(alt: dict, label: str) -> complex:
+    """The eigenvalue of the mode labelled `label` in one alternative (its Table 2 index may differ between cases)."""
+    v = next(v for k, v in alt.items() if isinstance(v, dict) and k.split(" ", 1)[1] == label)
+    return complex(v["re"], v["im"])
+
+
+def tether_paragraph(alt: dict) -> list[str]:
+    """How the equilibrium and Table 2's roots move when the n = 1 tether gets its mass, then its drag."""
+    if TETHER_DEFAULT not in alt:
+        return []
+    f, d, nd = alt[FAITHFUL], alt[TETHER_DEFAULT], alt[TETHER_NO_DRAG]
+    rows = [f"| {lbl} | {_by_label(f, lbl):.4e} | {_by_label(nd, lbl):.4e} | {_by_label(d, lbl):.4e} |"
+            for lbl in ("in-plane libration", "out-of-plane libration", "tether longitudinal", "pitch")]
+    return ["## The tether's mass and drag (n = 1)", "",
+            "Table 2 is the paper's massless, drag-free tether (`tether_mass=\"none\"`). The toolbox's default tether "
+            "(`build_model`'s default at every n) has 1 kg/km lumped at the nodes, at n = 1 half of it (50 kg) with the "
+            "cross-flow drag of its 50 km on the vehicle:", "",
+            "| | massless, drag-free (Table 2's) | massive, no drag | massive with drag (default) |", "|---|---|---|---|",
+            f"| theta_1 (deg) | {f['theta1_deg']:.3f} | {nd['theta1_deg']:.3f} | {d['theta1_deg']:.3f} |",
+            f"| x (km) | {f['x_km']:.3f} | {nd['x_km']:.3f} | {d['x_km']:.3f} |", *rows, "",
+            f"The drag, not the mass, moves the equilibrium (theta_1 {f['theta1_deg']:.2f} -> {nd['theta1_deg']:.2f} deg with the mass "
+            f"alone, {d['theta1_deg']:.2f} deg with its drag): at n = 1 the drag of the lower half of the tether acts at the vehicle's "
+            "density, the highest along it, so one segment overstates it; the tether_convergence study (its n = 1 row is this case) "
+            "shows the vehicle's trailing distance converging as n grows. Eigenvalues in 1/s and rad/s."]
 
 
 def figures(summary: Summary):

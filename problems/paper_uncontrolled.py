@@ -4,8 +4,9 @@ Question: starting from the station-keeping equilibrium of Table 1's system, per
 paper's initial impulses, how do the in-plane, out-of-plane and pitch motions evolve over two
 orbits, and does the exact linearization follow the nonlinear model?
 
-Setup: n = 1, aerodynamic model, equatorial circular orbit of 6578 km, still US Standard
-Atmosphere 1976; impulses theta1_dot = phi1_dot = 1e-4 rad/s and q = r = 0.01 rad/s.
+Setup: n = 1 with the paper's massless, drag-free tether (``tether_mass="none"``), aerodynamic
+model, equatorial circular orbit of 6578 km, still US Standard Atmosphere 1976; impulses
+theta1_dot = phi1_dot = 1e-4 rad/s and q = r = 0.01 rad/s.
 
 Reproduces: Figs. 3 (in-plane), 4 (out-of-plane) and 5 (pitch). Writes
 ``results/paper_uncontrolled/`` (summary.json, three figures).
@@ -42,7 +43,7 @@ QUICK = Config(orbits=0.2, dt_output=10.0)
 def run(cfg: Config = Config()) -> Summary:
     started = time.perf_counter()
     # --- equilibrium, exact linearization, perturbed start
-    model = build_model(paper_1994(), 1, "aero")
+    model = build_model(paper_1994(), 1, "aero", tether_mass="none")  # the paper's massless, drag-free tether
     eq = find_equilibrium(model)
     lin = linearize(model, eq)
     x0 = perturbed_state(model, eq.x, cfg)

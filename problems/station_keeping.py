@@ -5,11 +5,11 @@ and vehicle motion within two orbits when run on a nonlinear model with two pert
 design never saw? Is aerodynamic control as effective as reaction control, as the paper concludes,
 and at what cost?
 
-Setup: n = 1; design on an equatorial circular orbit in still air, truth with an atmosphere
-rotating with the Earth and a 23.5 deg orbit inclination; both controllers, for the faithful
-Table 1 preset and the calibrated preset, from the paper's initial-rate perturbation; one
-aerodynamic run with saturating surfaces. The paper gives no Q and R, so a sweep of Bryson limits
-shows the trade-off instead of one pair.
+Setup: n = 1 with the paper's massless, drag-free tether (``tether_mass="none"``); design on an
+equatorial circular orbit in still air, truth with an atmosphere rotating with the Earth and a 23.5
+deg orbit inclination; both controllers, for the faithful Table 1 preset and the calibrated preset,
+from the paper's initial-rate perturbation; one aerodynamic run with saturating surfaces. The paper
+gives no Q and R, so a sweep of Bryson limits shows the trade-off instead of one pair.
 
 Reproduces: Figs. 6-11 (tether angles, control activity, pitch, yaw, stretch). Writes
 ``results/station_keeping/``. Every closed loop (main runs and sweep points) is one case of the case
@@ -164,9 +164,9 @@ def verdict(traj, forced, period) -> dict:
 
 def run_case(preset, control, cfg, tether_weight, limits=None, with_traj=False):
     params = PRESETS[preset]()
-    model = build_model(params, 1, control)
+    model = build_model(params, 1, control, tether_mass="none")  # the paper's massless, drag-free tether, design and truth
     eq = find_equilibrium(model)
-    truth = build_model(PAPER_STATION_KEEPING.apply(params), 1, control)
+    truth = build_model(PAPER_STATION_KEEPING.apply(params), 1, control, tether_mass="none")
     res, Q, R, xmax, umax = design(model, eq, tether_weight, cfg.control_scale)
     x0 = paper_perturbed_state(model, eq.x)
     period = params.orbit.period
@@ -195,9 +195,9 @@ def run_case(preset, control, cfg, tether_weight, limits=None, with_traj=False):
 
 def uncontrolled(preset, cfg):
     params = PRESETS[preset]()
-    model = build_model(params, 1, "aero")
+    model = build_model(params, 1, "aero", tether_mass="none")  # the paper's massless, drag-free tether
     eq = find_equilibrium(model)
-    truth = build_model(PAPER_STATION_KEEPING.apply(params), 1, "aero")
+    truth = build_model(PAPER_STATION_KEEPING.apply(params), 1, "aero", tether_mass="none")
     T = cfg.orbits * params.orbit.period
     traj = simulate(truth, paper_perturbed_state(model, eq.x), T, dt_output=cfg.dt_output)
     forced = simulate(truth, eq.x, T, dt_output=cfg.dt_output)

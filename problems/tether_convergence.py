@@ -4,10 +4,13 @@ Question: with a massive, drag-carrying tether, how many lumped masses does the 
 the equilibrium shape and the lowest modes stop changing?
 
 Setup: Table 1's vehicle, tether EA = 1e4 N, 100 km, 1 kg/km, 1 mm diameter, cross-flow
-C_D = 2.2; US Standard Atmosphere 1976; n = 1, 2, 5, 10, 20, 50 segments, every one with the
-tether mass lumped (for n = 1 half of it on the vehicle).
+C_D = 2.2; US Standard Atmosphere 1976; n = 1, 2, 5, 10, 20, 50 segments, every one with the same
+physics, ``build_model``'s default tether (``tether_mass="lumped"``, drag on): its mass and cross-flow
+drag lumped at the nodes, for n = 1 half of it on the vehicle.
 
-Reproduces: no figure of the paper; it checks the paper's single-segment tether (n = 1).
+Reproduces: no figure of the paper; it checks how far one segment (n = 1) is from a converged
+massive tether. The paper's own tether is massless and drag-free (``tether_mass="none"``, the
+paper_table2 study, whose alternatives include this study's n = 1 case).
 Writes ``results/tether_convergence/`` (summary.json, table.md, shape and spectrum figure). Each n is
 one case of the case runner (``tether_ocp.sweep``); its record carries the tether shape the figure
 plots (n + 1 points), which ``run`` moves out of the summary.
@@ -47,7 +50,7 @@ QUICK = Config(n_values=(1, 2, 5))
 
 @dataclass(frozen=True)
 class Case:
-    """One discretization of Table 1's tether (paper_1994 preset, lumped tether mass, aerodynamic control)."""
+    """One discretization of Table 1's tether (paper_1994 preset, lumped tether mass and drag, aerodynamic control)."""
 
     n_segments: int
 
@@ -73,7 +76,7 @@ def run(cfg: Config = Config(), options: SweepOptions = SweepOptions()) -> Summa
 def converge_case(case: Case) -> dict:
     """One discretization: equilibrium, shape (``shape_km``: x, y, z of nodes m_1..m_n and P) and the first mode of each tracked kind."""
     params, n = paper_1994(), case.n_segments
-    model = build_model(params, n, "aero", tether_mass="lumped")
+    model = build_model(params, n, "aero", tether_mass="lumped", tether_drag=True)  # build_model's default, said explicitly
     eq = find_equilibrium(model)
     rec = {"n_segments": n, "equilibrium_success": eq.success, "equilibrium_message": eq.message}
     if not eq.success:

@@ -24,7 +24,7 @@ def _orbit(altitude_m: float) -> SystemParams:
 @functools.cache
 def _high_orbit():
     """(model, equilibrium) of the paper's system on a 1300 km orbit (the vehicle at ~1200 km, above USSA76's table)."""
-    m = build_model(_orbit(1300e3), 1)
+    m = build_model(_orbit(1300e3), 1, tether_mass="none")
     return m, find_equilibrium(m)
 
 
@@ -122,6 +122,14 @@ ROWS = [
         r"`tether_mass`='none' leaves the inner nodes m_2\.\.m_3 without mass.*'lumped'.*n_segments=1"),
     Row("build_model", "zero smoothing width", lambda: build_model(paper_1994(), 1, tension_law="smooth", smooth_width=0.0),
         ParameterError, "`smooth_width` must be a positive"),
+    Row("build_model", "tether_drag as a string", lambda: build_model(paper_1994(), 1, tether_drag="yes"), ParameterError,
+        r"`tether_drag` must be a bool \(True or False\); got 'yes'"),
+    Row("build_model", "tether_drag as an integer", lambda: build_model(paper_1994(), 1, tether_drag=1), ParameterError,
+        r"`tether_drag` must be a bool \(True or False\); got 1 of type int"),
+    Row("build_model", "drag on a massless tether with inner nodes", lambda: build_model(paper_1994(), 2, tether_mass="none", tether_drag=True),
+        ParameterError, r"`tether_mass`='none' leaves the inner nodes m_2\.\.m_2 without mass"),
+    Row("build_model", "unknown tether mass model", lambda: build_model(paper_1994(), 1, tether_mass="massive"), ParameterError,
+        r"`tether_mass` must be one of"),
     Row("build_model", "lumped tether without density",
         lambda: build_model(replace(paper_1994(), tether=TetherParams(linear_density=0.0)), 2), ParameterError, "linear_density"),
     Row("TetherModel", "check_state: NaN state", lambda: n1()[0].check_state(_x(theta_1=math.nan)), ParameterError,

@@ -29,6 +29,6 @@ class Row:
 @functools.cache
 def n1(control: str = "aero"):
     """(model, equilibrium, linear system) of the paper's n = 1 system."""
-    m = build_model(paper_1994(), 1, control)
+    m = build_model(paper_1994(), 1, control, tether_mass="none")  # the paper's massless, drag-free tether
     eq = find_equilibrium(m)
     return m, eq, linearize(m, eq)

@@ -16,7 +16,10 @@ from tether_ocp.paper_data import paper_perturbed_state
 
 @functools.cache
 def model_and_equilibrium(n: int = 1, control: str = "aero", **kw):
+    """A model and its equilibrium; at n = 1 the paper's massless, drag-free tether unless `tether_mass` is given (the
+    tests compare n = 1 with the paper), at n > 1 build_model's default lumped tether (mass and drag)."""
     params = kw.pop("params", None) or paper_1994()
+    kw.setdefault("tether_mass", "none" if n == 1 else "lumped")
     m = build_model(params, n, control, **kw)
     eq = find_equilibrium(m)
     assert eq.success, eq.message

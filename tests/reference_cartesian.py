@@ -147,8 +147,10 @@ class CartesianReference:
     sigma : array_like, shape (n,)
         Unstretched lengths of segments 1..n, m.
     vehicle_tether_drag : bool
-        For n > 1, whether the vehicle node also carries the cross-flow drag of half of segment 1
-        (tangent e3_1). Nodes 2..n always do (tangent normalize(e3_{j-1} + e3_j)).
+        With the tether's drag on, whether the vehicle node also carries the cross-flow drag of half
+        of segment 1 (tangent e3_1). Nodes 2..n always do (tangent normalize(e3_{j-1} + e3_j)).
+    tether_drag : bool or None
+        Whether the tether's cross-flow drag acts at all; None: for n > 1 only (a massless n = 1 tether).
     origin : {"satellite", "earth"}
         Where positions and velocities in ``y`` are measured from (the axes are inertial either way).
     """
@@ -162,6 +164,7 @@ class CartesianReference:
         masses,
         sigma,
         vehicle_tether_drag: bool = True,
+        tether_drag: bool | None = None,
         origin: Literal["satellite", "earth"] = "satellite",
     ) -> None:
         if control not in ("aero", "thrust"):
@@ -189,9 +192,9 @@ class CartesianReference:
         self.inertia = np.array([params.vehicle.Ixx, params.vehicle.Iyy, params.vehicle.Izz])
         self._density = _fast_density(params.atmosphere, n_segments)
         self._sigma_list, self._mass_list = sigma.tolist(), masses.tolist()  # Python floats for `rhs`
-        # Tether cross-flow drag (lumped on the nodes) exists only when the tether has mass.
+        # Tether cross-flow drag lumped on the nodes (by default only when n > 1, i.e. when the tether has mass).
         self.drag_length = np.zeros(n_segments)
-        if n_segments > 1:
+        if n_segments > 1 if tether_drag is None else tether_drag:
             self.drag_length[1:] = 0.5 * (sigma[:-1] + sigma[1:])
             if vehicle_tether_drag:
                 self.drag_length[0] = 0.5 * sigma[0]
@@ -335,7 +338,7 @@ class CartesianReference:
             density = self._density(np.array([math.sqrt(_dot(Rj, Rj)) for Rj in R]) - p.orbit.earth_radius).tolist()
 
         # Cross-flow drag of the lumped tether on the nodes: -1/2 rho C_D d l |V_n| V_n.
-        if n > 1 and p.aerodynamics:
+        if p.aerodynamics and self.drag_length.any():
             tp = p.tether
             for j in range(n):
                 ell = float(self.drag_length[j])

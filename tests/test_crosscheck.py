@@ -2,8 +2,9 @@
 
 `reference_cartesian.CartesianReference` writes Newton's law for each lumped mass and Euler's
 equations for the vehicle in inertial axes, with an inertial quaternion; it shares with
-:func:`tether_ocp.model.build_model` only the parameters (and the lumped masses and segment
-lengths). Two checks:
+:func:`tether_ocp.model.build_model` only the parameters (and the lumped masses, segment lengths
+and whether the tether's drag is on: build_model's default massive, drag-carrying tether at n = 1
+and 3, and the paper's massless one at n = 1). Two checks:
 
 * instantaneous: at perturbed near-equilibrium states, the inertial accelerations, quaternion rate
   and angular acceleration implied by the model's ``f_t(x, u, t)`` (the state map
@@ -47,9 +48,10 @@ def _control(control: str) -> np.ndarray:
 
 
 @functools.cache
-def _pair(params: SystemParams, n: int, control: str):
-    model = build_model(params, n_segments=n, control=control)
-    ref = CartesianReference(params, n, control, masses=model.masses, sigma=model.sigma)
+def _pair(params: SystemParams, n: int, control: str, tether_mass: str = "lumped"):
+    """The model (build_model's default tether unless `tether_mass` says) and the reference with the same lumping and drag."""
+    model = build_model(params, n_segments=n, control=control, tether_mass=tether_mass)
+    ref = CartesianReference(params, n, control, masses=model.masses, sigma=model.sigma, tether_drag=model.tether_drag)
     return model, ref
 
 
@@ -154,10 +156,10 @@ def _params(env: str) -> SystemParams:
 
 @pytest.mark.parametrize("env", list(ENVIRONMENTS))
 @pytest.mark.parametrize("control", ["aero", "thrust"])
-@pytest.mark.parametrize("n", [1, 3])
-def test_rates_agree_with_cartesian_reference(n: int, control: str, env: str) -> None:
+@pytest.mark.parametrize("n, tether_mass", [(1, "lumped"), (1, "none"), (3, "lumped")])  # "none": the paper's n = 1 tether
+def test_rates_agree_with_cartesian_reference(n: int, tether_mass: str, control: str, env: str) -> None:
     params = _params(env)
-    model, ref = _pair(params, n, control)
+    model, ref = _pair(params, n, control, tether_mass)
     u = _control(control)
     x_eq = _equilibrium(paper_1994(), n, control)
     rng = np.random.default_rng(n + 10 * len(env))

@@ -29,7 +29,7 @@ def test_faithful_equilibrium_against_the_paper():
 
 
 def test_calibrated_equilibrium_against_the_paper():
-    m = build_model(paper_1994_calibrated(), 1)
+    m = build_model(paper_1994_calibrated(), 1, tether_mass="none")  # the paper's massless tether
     eq = find_equilibrium(m)
     rep = equilibrium_report(m, eq)
     assert rep["x_km"] == pytest.approx(-24.55, rel=0.015) and rep["z_km"] == pytest.approx(-98.73, rel=1e-3)
@@ -91,7 +91,7 @@ def _orbit_at(altitude_m, **tether):
 
 
 def test_orbit_above_the_atmosphere_table_is_unphysical():
-    m = build_model(_orbit_at(1300e3), 1)
+    m = build_model(_orbit_at(1300e3), 1, tether_mass="none")
     eq = find_equilibrium(m)
     assert not eq.success and eq.status == "unphysical"
     assert "altitude 1198.9" in eq.message and "outside the range 0-1000 km" in eq.message
@@ -99,7 +99,7 @@ def test_orbit_above_the_atmosphere_table_is_unphysical():
 
 
 def test_overstretched_tether_is_unphysical():
-    m = build_model(_orbit_at(60e3, length=30e3), 1)  # the vehicle at ~30 km: dense air, enormous drag
+    m = build_model(_orbit_at(60e3, length=30e3), 1, tether_mass="none")  # the vehicle at ~30 km: dense air, enormous drag
     eq = find_equilibrium(m)
     assert not eq.success and eq.status == "unphysical"
     assert "segment 1 is stretched by" in eq.message and "more than 10 %" in eq.message

@@ -79,7 +79,7 @@ def test_table2_eigenvalues_faithful_within_stated_tolerances():
 
 
 def test_table2_eigenvalues_calibrated():
-    m = build_model(paper_1994_calibrated(), 1)
+    m = build_model(paper_1994_calibrated(), 1, tether_mass="none")  # Table 2's massless, drag-free tether
     modes = modal_analysis(linearize(m, find_equilibrium(m)))
     ours = np.array([md.eigenvalue for md in modes])
     # every printed tether and pitch eigenvalue has one of ours within 0.5 % (|lambda| relative); the lateral

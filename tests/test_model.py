@@ -102,7 +102,7 @@ def test_slack_segment_carries_no_force():
     out = m.evaluate_outputs(x)
     assert out["tensions"][0] == 0.0
     # slack: the dynamics are those of a vehicle with no tether at all (EA -> 0), to the last bit
-    loose = build_model(replace(m.params, tether=replace(m.params.tether, EA=1e-300)), 1)
+    loose = build_model(replace(m.params, tether=replace(m.params.tether, EA=1e-300)), 1, tether_mass="none")
     assert np.array_equal(m.rhs(x), loose.rhs(x))
     # taut: the same comparison differs by exactly the tension EA eps / sigma along the segment
     taut = eq.x.copy()
@@ -126,7 +126,7 @@ def test_driven_slack_in_simulation():
 
 
 def test_smooth_tension_law_approaches_exact():
-    m_s = build_model(paper_1994(), 1, tension_law="smooth", smooth_width=1.0)
+    m_s = build_model(paper_1994(), 1, tension_law="smooth", smooth_width=1.0, tether_mass="none")
     m_e, eq = model_and_equilibrium(1, "aero")
     # at a 1.7 km stretch the softplus of width 1 m equals max(eps, 0) to machine precision
     assert np.allclose(m_s.rhs(eq.x), m_e.rhs(eq.x), atol=1e-14)
@@ -172,7 +172,7 @@ def test_ussa1976_table_values():
 
 def test_rotating_atmosphere_changes_the_wind_by_omega_earth_r():
     p = replace(paper_1994(), rotating_atmosphere=True)
-    m_rot = build_model(p, 1)
+    m_rot = build_model(p, 1, tether_mass="none")
     m, eq = model_and_equilibrium(1, "aero")
     V = m.evaluate_outputs(eq.x)["airspeed"]
     V_rot = m_rot.evaluate_outputs(eq.x)["airspeed"]
@@ -180,7 +180,7 @@ def test_rotating_atmosphere_changes_the_wind_by_omega_earth_r():
     assert V - V_rot == pytest.approx(7.2921e-5 * r, rel=1e-6)  # prograde equatorial: the air follows
     assert not m_rot.time_varying
     p_inc = replace(p, orbit=replace(p.orbit, inclination=np.radians(23.5)))
-    m_inc = build_model(p_inc, 1)
+    m_inc = build_model(p_inc, 1, tether_mass="none")
     assert m_inc.time_varying
     with pytest.raises(RuntimeError, match="Incorrect number of inputs"):
         m_inc.f(eq.x, np.zeros(3))  # time-varying: f takes (x, u, t)  # time-varying: f takes (x, u, t)
@@ -203,7 +203,7 @@ def test_names_units_and_bad_calls(control, nu):
 
 
 def test_thrust_control_acts_in_body_axes():
-    m = build_model(paper_1994(), 1, "thrust")
+    m = build_model(paper_1994(), 1, "thrust", tether_mass="none")  # the vehicle alone: 400 kg
     eq = find_equilibrium(m)
     x = eq.x
     base = m.rhs(x)

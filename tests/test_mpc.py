@@ -558,7 +558,7 @@ def test_paper_model_closed_loop_with_slack_bound():
     from tether_ocp import build_model, find_equilibrium, linearize, paper_1994
     from tether_ocp.weights import max_state_vector
 
-    model = build_model(paper_1994(), n_segments=1, control="aero")
+    model = build_model(paper_1994(), n_segments=1, control="aero", tether_mass="none")
     eq = find_equilibrium(model)
     lin = linearize(model, eq)
     Q = np.diag(1.0 / max_state_vector(model, eq.x) ** 2)

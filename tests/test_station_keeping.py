@@ -65,7 +65,7 @@ def test_perturbations_apply():
 
 def test_perturbed_truth_model_differs_from_design():
     m, eq = model_and_equilibrium(1, "aero")
-    truth = build_model(PAPER_STATION_KEEPING.apply(paper_1994()), 1)
+    truth = build_model(PAPER_STATION_KEEPING.apply(paper_1994()), 1, tether_mass="none")  # the study's truth model
     # the Earth's rotation changes the wind by omega_E x r: ~0.43 km/s at cos(23.5 deg) along track, plus a cross wind
     assert abs(m.evaluate_outputs(eq.x)["airspeed"] - truth.evaluate_outputs(eq.x, t=0.0)["airspeed"]) > 300.0
     assert abs(truth.evaluate_outputs(eq.x, t=0.0)["beta"]) > 1e-3

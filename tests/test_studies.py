@@ -63,6 +63,13 @@ def test_study_paper_table2(results):
             assert row["explanation_calibrated"] and row["explanation_calibrated"] != "UNEXPLAINED", row
     md = (out / "table2.md").read_text()
     assert "-24.55" in md and "-98.73" in md and "## Calibration" in md
+    # Table 2 is the massless, drag-free tether; the alternatives show the toolbox's default one (issue 16)
+    alt = s["alternatives"]
+    paper, default, no_drag = alt[mod.FAITHFUL], alt[mod.TETHER_DEFAULT], alt[mod.TETHER_NO_DRAG]
+    assert [(a["tether_mass"], a["tether_drag"]) for a in (paper, default, no_drag)] == [("none", False), ("lumped", True), ("lumped", False)]
+    assert paper["theta1_deg"] == pytest.approx(s["equilibrium"]["theta1_deg"], rel=1e-12)
+    assert default["theta1_deg"] > paper["theta1_deg"] + 10.0 > no_drag["theta1_deg"] + 10.0  # the drag trails the vehicle, the mass alone barely
+    assert "## The tether's mass and drag (n = 1)" in md
     for f in ("eigenvalues.png", "uncontrolled_faithful.png", "uncontrolled_calibrated.png"):
         assert (out / f).stat().st_size > 10_000
 
@@ -71,6 +78,8 @@ def test_study_tether_convergence(results):
     mod, s, out = run_quick("tether_convergence")
     assert [c["n_segments"] for c in s["cases"]] == list(mod.QUICK.n_values)
     assert all(c["equilibrium_success"] for c in s["cases"])
+    # one physics at every n: the tether's 100 kg less P's half segment on the nodes
+    assert [c["tether_mass_kg"] for c in s["cases"]] == pytest.approx([100.0 * (1 - 0.5 / n) for n in mod.QUICK.n_values], rel=1e-12)
     assert (out / "table.md").exists() and (out / "convergence.png").stat().st_size > 10_000
 
 

@@ -148,13 +148,14 @@ def table2_residuals(params: SystemParams) -> tuple[dict, TetherModel, Equilibri
     Parameters
     ----------
     params : SystemParams
-        The parameter set (n = 1, aerodynamic controls).
+        The parameter set; the model is the paper's: n = 1, the massless, drag-free tether
+        (``tether_mass="none"``), aerodynamic controls.
 
     Returns
     -------
     (residuals, model, equilibrium, linear system, modes)
     """
-    model = build_model(params, 1, "aero")
+    model = build_model(params, 1, "aero", tether_mass="none")  # Table 2's tether: massless, drag-free
     eq = find_equilibrium(model)
     lin = linearize(model, eq)
     modes = modal_analysis(lin)

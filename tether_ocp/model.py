@@ -32,10 +32,13 @@ Jacobi integral is exact) and control (Eq. 13 or body torques).
 
 Tether: segment tension ``EA * eps / sigma`` when ``eps > 0`` and zero otherwise (it cannot push);
 ``tension_law="smooth"`` replaces max(eps, 0) by a softplus of width ``smooth_width`` m for optimizers.
-With ``tether_mass="lumped"`` the tether's mass and cross-flow drag are lumped at the nodes m_2..m_n
-(each gets half of each adjacent segment) and the half segment next to the vehicle is added to m_1's
-translational mass and drag; ``"none"`` is the paper's massless, drag-free tether. ``"auto"`` is
-``"none"`` for n = 1 (the paper's case) and ``"lumped"`` for n > 1.
+By default (``tether_mass="lumped"``, the same at every n) the tether's mass (``linear_density``) and
+cross-flow drag (``diameter`` x ``drag_coefficient``) are lumped at the nodes: m_2..m_n each get half of
+each adjacent segment, the vehicle m_1 half of segment 1 (translational mass and drag), the main satellite
+P the other half of segment n (:mod:`tether_ocp._tether_nodes`); at n = 1 half the tether rides on the
+vehicle. ``tether_mass="none"`` (n = 1 only) is the paper's massless, drag-free tether (Table 2);
+``tether_drag`` switches the drag alone. ``"auto"`` (the old default, for old scripts) is ``"none"`` at n = 1
+and ``"lumped"`` at n > 1.
 
 Outputs (:data:`OUTPUT_NAMES`, SI units): ``positions`` (3, n) of m_1..m_n in the local-vertical
 frame, m (column j-1 is m_j); ``tensions`` (n,) segment tensions, N; ``altitude`` of the vehicle
@@ -54,17 +57,17 @@ from typing import Literal, NamedTuple
 import casadi as ca
 import numpy as np
 
-from . import dynamics as dyn
+from . import _tether_nodes, dynamics as dyn
 from .errors import ParameterError
 from .frames import dcm_body_from_lv, euler_rates_matrix
 from .params import SystemParams
-from .validation import as_float, as_int, check_choice
+from .validation import as_bool, as_float, as_int, check_choice
 
 __all__ = ["build_model", "TetherModel", "OUTPUT_NAMES"]
 
 ControlKind = Literal["aero", "reaction", "thrust"]
 TensionLaw = Literal["exact", "smooth"]
-TetherMass = Literal["auto", "none", "lumped"]
+TetherMass = Literal["lumped", "none", "auto"]
 
 INPUTS = {
     "aero": (("delta_e", "rad"), ("delta_r", "rad"), ("delta_a", "rad")),
@@ -102,6 +105,8 @@ class TetherModel:
         The tension law used.
     tether_mass : "none" or "lumped"
         The tether mass model used ("auto" resolved).
+    tether_drag : bool
+        Whether the tether's cross-flow drag acts on the nodes (resolved from ``tether_drag=None``).
     params : SystemParams
         The physical data the model was built from.
     masses : ndarray (n,)
@@ -123,6 +128,7 @@ class TetherModel:
     control: str
     tension_law: str
     tether_mass: str
+    tether_drag: bool
     f: ca.Function
     f_t: ca.Function
     outputs: ca.Function
@@ -142,7 +148,8 @@ class TetherModel:
     def __repr__(self) -> str:
         preset = self.params.name if len(self.params.name) <= 48 else self.params.name[:45] + "..."
         return (f"TetherModel(n_segments={self.n_segments}, control={self.control!r}, nx={self.nx}, nu={self.nu}, "
-                f"tension_law={self.tension_law!r}, tether_mass={self.tether_mass!r}, time_varying={self.time_varying}"
+                f"tension_law={self.tension_law!r}, tether_mass={self.tether_mass!r}, tether_drag={self.tether_drag}, "
+                f"time_varying={self.time_varying}"
                 + (f", params={preset!r}" if preset else "") + ")")
 
     @property
@@ -356,10 +363,15 @@ def build_model(
     *,
     tension_law: TensionLaw = "exact",
     smooth_width: float = 1.0,
-    tether_mass: TetherMass = "auto",
+    tether_mass: TetherMass = "lumped",
+    tether_drag: bool | None = None,
     theta_kinematics: Literal["consistent", "paper_eq5"] = "consistent",
 ) -> TetherModel:
     """Build the symbolic model from the physics pieces of :mod:`tether_ocp.dynamics`.
+
+    By default the tether has mass and cross-flow drag at every n, lumped at the nodes (at n = 1 half
+    of it on the vehicle, see `tether_mass`); ``tether_mass="none"`` (n = 1) is the paper's massless,
+    drag-free tether, the one of Table 2.
 
     Parameters
     ----------
@@ -376,8 +388,18 @@ def build_model(
         max(eps, 0) replaced by ``w * log(1 + exp(eps / w))`` with w = `smooth_width`.
     smooth_width : float
         Width w of the smooth tension law (m, > 0).
-    tether_mass : {"auto", "none", "lumped"}
-        See the module docstring.
+    tether_mass : {"lumped", "none", "auto"}
+        ``"lumped"`` (default, every n): the tether's mass (``linear_density`` x length, kg) lumped at the
+        nodes: m_2..m_n each half of both adjacent segments, the vehicle m_1 half of segment 1 (the half
+        next to P goes to P), so m_1 = vehicle + half the tether at n = 1. ``"none"`` (n = 1 only):
+        massless, the paper's tether. ``"auto"``: the old default, ``"none"`` at n = 1 and ``"lumped"`` at
+        n > 1 (the physics changes with n; kept for old scripts only).
+    tether_drag : bool or None
+        Cross-flow drag 0.5 rho d C_D l |v_n| v_n (N) on each node's lumped tether length l (the same
+        halves as the mass; v_n the air-relative velocity normal to the tether, d and C_D from
+        ``TetherParams``; dimensionless switch, off when ``params.aerodynamics`` is False). None
+        (default): drag exactly when the tether has mass. True or False overrides that, e.g. a massive,
+        drag-free tether, or drag on the massless n = 1 tether (lumped on m_1).
     theta_kinematics : {"consistent", "paper_eq5"}
         ``"consistent"`` (default): theta_dot = v1 / ((sigma + eps) cos(phi)). ``"paper_eq5"``: the
         cos(theta) printed in Eq. 5, kept only to show its effect in the reproduction report; it is
@@ -395,11 +417,11 @@ def build_model(
     control = "thrust" if control == "reaction" else control
     check_choice("tension_law", tension_law, ("exact", "smooth"))
     smooth_width = as_float("smooth_width", smooth_width, positive=True, unit="m")
-    check_choice("tether_mass", tether_mass, ("auto", "none", "lumped"))
+    check_choice("tether_mass", tether_mass, ("lumped", "none", "auto"))
+    mass_mode, drag = _tether_nodes.resolve(n, tether_mass, None if tether_drag is None else as_bool("tether_drag", tether_drag))
     check_choice("theta_kinematics", theta_kinematics, ("consistent", "paper_eq5"))
-    mass_mode = ("none" if n == 1 else "lumped") if tether_mass == "auto" else tether_mass
-    sigma, masses, node_length = _node_masses(params, n, mass_mode)
-    opts = _Options(control, tension_law, smooth_width, mass_mode, theta_kinematics)
+    sigma, masses, node_length = _tether_nodes.node_masses(params, n, mass_mode)
+    opts = _Options(control, tension_law, smooth_width, drag, theta_kinematics)
 
     x = ca.SX.sym("x", 6 * n + 6)
     u = ca.SX.sym("u", len(INPUTS[control]))
@@ -413,7 +435,7 @@ def build_model(
     outputs = ca.Function("outputs", [x, u, t], out_exprs, ["x", "u", "t"], list(OUTPUT_NAMES))
     sn, su, iname, iunit = _names(n, control)
     return TetherModel(params=params, n_segments=n, control=control, tension_law=tension_law, tether_mass=mass_mode,
-                       f=f, f_t=f_t, outputs=outputs, state_names=sn, state_units=su, input_names=iname,
+                       tether_drag=drag, f=f, f_t=f_t, outputs=outputs, state_names=sn, state_units=su, input_names=iname,
                        input_units=iunit, masses=masses, sigma=sigma, time_varying=time_varying,
                        x_sym=x, u_sym=u, t_sym=t, xdot_expr=xdot, theta_kinematics=theta_kinematics)
 
@@ -422,29 +444,8 @@ class _Options(NamedTuple):
     control: str
     tension_law: str
     smooth_width: float
-    tether_mass: str
+    tether_drag: bool
     theta_kinematics: str
-
-
-def _node_masses(params: SystemParams, n: int, mass_mode: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(sigma, masses, tether length lumped at each node): node j >= 2 carries half of segments j-1 and j,
-    the vehicle node half of segment 1 (when the tether mass is lumped)."""
-    teth = params.tether
-    sigma = np.full(n, teth.length / n)
-    lam = teth.linear_density if mass_mode == "lumped" else 0.0
-    node_length = np.array([0.5 * sigma[0]] + [0.5 * (sigma[j - 1] + sigma[j]) for j in range(1, n)])
-    masses = lam * node_length
-    masses[0] += params.vehicle.mass
-    if mass_mode == "none" and n > 1:
-        raise ParameterError(
-            f"`tether_mass`='none' leaves the inner nodes m_2..m_{n} without mass (n_segments={n}); the inner nodes "
-            "need mass: use tether_mass='lumped' (or 'auto'), or n_segments=1."
-        )
-    if np.any(masses <= 0):
-        raise ParameterError(
-            f"`TetherParams.linear_density` must be > 0 when the tether mass is lumped (n={n}); got {teth.linear_density!r}."
-        )
-    return sigma, masses, node_length
 
 
 def _equations(params, opts, sigma, masses, node_length, x, u, t):
@@ -461,8 +462,8 @@ def _equations(params, opts, sigma, masses, node_length, x, u, t):
     omega_earth = dyn.earth_rotation_lv(orb, t, params.rotating_atmosphere)
     tensions = [dyn.tension(x[3 * j + 2], teth.EA, sigma[j], opts.tension_law, opts.smooth_width) for j in range(n)]
     forces = dyn.node_forces(masses, r_abs, tensions, [s.e3 for s in segs], orb.mu)
-    drag_d = teth.diameter * teth.drag_coefficient if opts.tether_mass == "lumped" else 0.0
-    if params.aerodynamics and drag_d > 0:  # tether cross-flow drag on the lumped nodes and the vehicle's half segment
+    drag_d = teth.diameter * teth.drag_coefficient if opts.tether_drag else 0.0
+    if params.aerodynamics and drag_d > 0:  # tether cross-flow drag on the nodes m_2..m_n and the vehicle's half segment
         for j in range(n):
             tangent = segs[j].e3 if j == 0 else segs[j - 1].e3 + segs[j].e3
             vrel = dyn.air_relative_velocity(vel[j], r_abs[j], Omega, omega_earth)

@@ -159,9 +159,11 @@ class TetherParams:
     length : total unstretched length, m (Table 1: 100 km).
     EA : axial stiffness, N (Table 1: 1e4 N). Segment tension is EA*eps/sigma for eps > 0, else 0.
     linear_density : kg/m. Default 1.0e-3 kg/m: a ~1 mm braided aramid/UHMWPE tether
-        (TSS-1's 2.54 mm conductive tether had 8.2 kg/km). Used only when the model lumps the
-        tether mass (n_segments > 1 by default; the paper's n = 1 segment is massless).
-    diameter : m. Default 1.0e-3 m.
+        (TSS-1's 2.54 mm conductive tether had 8.2 kg/km). Used when the model lumps the tether
+        mass: ``build_model``'s default at every n (``tether_mass="none"`` is the paper's massless
+        n = 1 tether).
+    diameter : m. Default 1.0e-3 m (with `drag_coefficient`, the cross-flow drag when the model's
+        ``tether_drag`` is on: by default whenever the tether has mass).
     drag_coefficient : cross-flow drag coefficient of the tether cylinder. Default 2.2, the
         free-molecular value for a diffusely reflecting cylinder near 100 km (2.2–2.7 in the literature).
     """
