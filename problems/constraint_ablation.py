@@ -1,29 +1,23 @@
 """Constraint ablation: what the deflection limits and eps >= 0 cost, and what a constrained OCP or MPC recovers.
 
-Question: the paper states two constraints and sets them aside: a tether cannot push (eps_j >= 0) and control
-surfaces and thrusters have limits. On the nonlinear model, how do the terminal LQ law (ideal, and saturated),
-the OCP without constraints, with the limits, with eps >= 0, with both, with both and a stall-safe angle-of-attack
-bound, and a pre-stabilised shrinking-horizon MPC compare? Where the limits make a maneuver impossible, how far
-can it go?
+Question: the paper sets aside that a tether cannot push (eps_j >= 0) and that controls have limits. On the
+nonlinear model, how do the terminal LQ law (ideal, saturated), the OCP (no constraints, limits, eps >= 0, both,
+both and |alpha|, |beta| <= 20 deg) and a pre-stabilised shrinking-horizon MPC compare, and how far can a maneuver
+go where the limits make it impossible?
 
-Setup: faithful Table 1 preset, n = 1, the index of Eq. 20 with the maneuvers study's weights. Maneuvers: the
-paper's two (+1 deg in 2000 s, +2 deg in 3000 s in theta_1 and phi_1), a fast one (+2 deg in 1000 s) and a radial
-reel-in 1.8 km up the tether in 400 s (63 m more than the equilibrium stretch: the linear law flies it slack).
-Controls: aerodynamic at 10 and 20 deg, reaction at 20 N / 1 N m (200 N for the reel-in). The OCP pre-stabilises
-the attitude inside its dynamics (u = u_eq - K (x - x_eq) + c, LQR gain, c continuous and piecewise linear, Radau
-collocation), so that its plan resolves the 18 s pitch mode (its one-interval defects are recorded), and is flown
-by a time-varying LQR along its own trajectory. The MPC predicts with the same inner loop, sampled every
-`mpc_dt` s, and re-plans a correction held over blocks. A reachability search (bisection on a hard terminal
-target theta_1 = phi_1) gives the largest change the limits allow, and `reachable_fraction` of it is flown too.
+Setup: faithful Table 1 preset, n = 1, the index of Eq. 20 (maneuvers study's weights). Maneuvers: the paper's two
+(+1 deg in 2000 s, +2 deg in 3000 s in theta_1 and phi_1), a fast +2 deg in 1000 s, a radial reel-in 1.8 km in 400 s
+(the linear law flies it slack); aerodynamic control at 10 and 20 deg, reaction at 20 N / 1 N m (200 N for the
+reel-in). The OCP pre-stabilises the attitude (u = u_eq - K (x - x_eq) + c, LQR gain, c piecewise linear, Radau
+collocation; its one-interval defects are recorded) and is flown by a TVLQR along its plan; the MPC predicts with
+the same inner loop every `mpc_dt` s. A reachability OCP gives the largest theta_1 change, and `reachable_fraction`
+of it is flown too. `success`: completed, within its claims (limits, eps >= 0, alpha-beta bound), every final miss
+within 10 % of the change, and (OCP) flown cost within 10 % of the predicted.
 
-`success`: completed, within what the controller claims to respect (limits, eps >= 0, the angle-of-attack bound),
-final miss within 10 % of the change on every target state, and (OCP) flown cost within 10 % of the predicted.
-
-Reproduces: no figure of the paper (it drops both constraints); the maneuvers of Figs. 12-18 and a radial one,
-with the constraints put back. Writes ``results/constraint_ablation/`` (summary.json with ``cases`` and
-``reachability``, table.md, figures).
+Reproduces: no figure of the paper (it drops both constraints); the maneuvers of Figs. 12-18 and a radial one, with
+the constraints put back. Writes ``results/constraint_ablation/`` (summary.json with ``cases`` and ``reachability``,
+table.md, figures).
 """
-
 from __future__ import annotations
 
 import time
@@ -35,7 +29,7 @@ import numpy as np
 from tether_ocp import (ActuatorLimits, TimeVaryingFeedback, build_model, find_equilibrium, finite_horizon_lq, linearize,
                         lqr, paper_1994, simulate)
 from tether_ocp.metrics import constraint_metrics, quadratic_index
-from tether_ocp.ocp import AngleOfAttackBounds, ControlBounds, OCPOptions, OCPSpec, TerminalTarget, TetherSlack, interval_defects, solve_ocp
+from tether_ocp.ocp import AngleOfAttackBounds, ControlBounds, OCPOptions, OCPSpec, TetherSlack, interval_defects, solve_ocp
 from tether_ocp.plotting import Curve, Panel, ratio_table, symbol, time_histories
 from tether_ocp.prestabilised_mpc import PrestabilisedMPC
 from tether_ocp.studies import Summary, SweepOptions, main
@@ -85,9 +79,12 @@ class Config:
     ocp_max_iter: int = 300
     mpc_dt: float = 2.0  # MPC inner-loop sample time, s (well below the 18 s pitch period)
     mpc_blocks: int = 30  # correction blocks per maneuver (the correction is held over t_f / 30)
+    # the MPC's terminal weight / the index's S_f: with 1 x its miss is 4-12 % above the saturated LQ law's (maneuver 1
+    # +-20 deg: 0.039 vs 0.037 deg), with 2 x about half of it at a 0.3-1.3 % higher flown cost (always on the index's S_f)
+    mpc_terminal_scale: float = 2.0
     dt_output: float = 5.0
     reach_maneuver: str = "fast_2deg"  # the maneuver the reachability search scales (aero control sets only)
-    reach_bisections: int = 5
+    reach_target: float = 2.0  # the reachability OCP's theta_1 target, x the maneuver's change (beyond reach)
     reachable_fraction: float = 0.9  # the largest feasible version flown: this share of the reachable change
 
 
@@ -99,44 +96,29 @@ QUICK = Config(maneuvers=("radial_reel_in",), controls=("thrust_200N",), control
 class Case:
     """One controller on one maneuver (scaled by `scale`) and control set, with the discretization it uses."""
 
-    maneuver: str
-    control: str
-    controller: str
-    scale: float
-    N: int
-    ocp_integrator: str
-    ocp_degree: int
-    ocp_substeps: int
-    ocp_max_iter: int
-    mpc_dt: float
-    mpc_blocks: int
-    dt_output: float
+    maneuver: str; control: str; controller: str; scale: float  # noqa: E702 (the case, one line per topic)
+    N: int; ocp_integrator: str; ocp_degree: int; ocp_substeps: int; ocp_max_iter: int  # noqa: E702
+    mpc_dt: float; mpc_blocks: int; dt_output: float; mpc_terminal_scale: float  # noqa: E702
 
 
 @dataclass(frozen=True)
 class Reach:
     """The reachability search of one maneuver and control set (see :func:`reach_record`)."""
 
-    maneuver: str
-    control: str
-    bisections: int
-    reachable_fraction: float
-    N: int
-    ocp_integrator: str
-    ocp_degree: int
-    ocp_substeps: int
-    ocp_max_iter: int
+    maneuver: str; control: str; reach_target: float; reachable_fraction: float  # noqa: E702
+    N: int; ocp_integrator: str; ocp_degree: int; ocp_substeps: int; ocp_max_iter: int  # noqa: E702
 
 
 def run(cfg: Config = Config(), options: SweepOptions = SweepOptions()) -> Summary:
     started = time.perf_counter()
     knobs = {k: getattr(cfg, k) for k in ("N", "ocp_integrator", "ocp_degree", "ocp_substeps", "ocp_max_iter")}
-    reach = [Reach(cfg.reach_maneuver, ck, cfg.reach_bisections, cfg.reachable_fraction, **knobs) for ck in cfg.controls
+    reach = [Reach(cfg.reach_maneuver, ck, cfg.reach_target, cfg.reachable_fraction, **knobs) for ck in cfg.controls
              if cfg.reach_maneuver and CONTROLS[ck][0] == "aero" and ck in MANEUVERS[cfg.reach_maneuver][2]]
     reached = run_cases(NAME + "_reach", VERSION, reach_record, reach, options, label=lambda r: f"reach: {r.maneuver}, {r.control}")
     reach_records = [r for r in reached.records if "error_type" not in r]
     scales = {(r["maneuver"], r["control"]): r["flown_scale"] for r in reach_records if 0.0 < r["flown_scale"] < 1.0}
-    cases = [Case(mv, ck, ct, 1.0, mpc_dt=cfg.mpc_dt, mpc_blocks=cfg.mpc_blocks, dt_output=cfg.dt_output, **knobs)
+    cases = [Case(mv, ck, ct, 1.0, mpc_dt=cfg.mpc_dt, mpc_blocks=cfg.mpc_blocks, dt_output=cfg.dt_output,
+                  mpc_terminal_scale=cfg.mpc_terminal_scale, **knobs)
              for mv in cfg.maneuvers for ck in cfg.controls if ck in MANEUVERS[mv][2] for ct in cfg.controllers]
     cases += [replace(c, scale=scales[(c.maneuver, c.control)]) for c in cases if (c.maneuver, c.control) in scales]
     sweep = run_cases(NAME, VERSION, case_record, cases, options, label=lambda c: f"{c.maneuver} x{c.scale:.2f}, {c.control}, {c.controller}")
@@ -155,23 +137,15 @@ def run(cfg: Config = Config(), options: SweepOptions = SweepOptions()) -> Summa
 class Setup:
     """One maneuver and control set: model, operating point, linear model, the index of Eq. 20 and the limits."""
 
-    model: object
-    eq: object
-    lin: object
+    model: object; eq: object; lin: object  # noqa: E702
     Qb: np.ndarray  # Bryson state weight (the LQR and TVLQR weight; the index uses 1e-3 of it)
-    Q: np.ndarray
-    R: np.ndarray
-    S_f: np.ndarray
-    z_f: np.ndarray
-    changes: dict
-    t_f: float
-    limits: ActuatorLimits
+    Q: np.ndarray; R: np.ndarray; S_f: np.ndarray; z_f: np.ndarray; changes: dict; t_f: float; limits: ActuatorLimits  # noqa: E702
 
 
 @lru_cache(maxsize=8)
 def setup(maneuver: str, control_key: str, scale: float = 1.0) -> Setup:
     control, umax = CONTROLS[control_key]
-    model = build_model(paper_1994(), 1, control)
+    model = build_model(paper_1994(), 1, control, tether_mass="none")  # the paper's massless, drag-free tether
     eq = find_equilibrium(model)
     lin = linearize(model, eq)
     changes, t_f, _ = MANEUVERS[maneuver]
@@ -272,23 +246,44 @@ def fly_ocp(s: Setup, case: Case, lim: bool, slack: bool, aoa: bool):
     cons = ocp_constraints(s, lim, slack, aoa)
     spec = ocp_spec(s, case, cons, warm=warm_start(s, case, bool(cons)))
     res = solve_ocp(s.model, spec)
+    retry = None
+    if res.status == "Maximum_Iterations_Exceeded" and s.model.control == "aero" and not aoa:
+        res, retry = solve_from_stall_safe(s, spec, res)
     solver = {"success": res.success, "status": res.status, "message": res.message, "solve_time_s": res.solve_time,
               "iterations": res.iterations, "predicted_cost": res.cost if res.success else None, "activity": res.activity,
-              "active": [a["name"] for a in res.activity if a["n_active"] > 0]}
+              "active": [a["name"] for a in res.activity if a["n_active"] > 0], "retry": retry}
     if not res.success:
         return None, solver
     solver["interval_defects"] = defect_summary(s, spec, res)
-    limits = s.limits if lim else None
-    # the plan at 1 s: its own law (the inner gain and the planned correction, linear between nodes) from x0; it differs
-    # from the OCP's nodes by the interval defects only. The TVLQR then flies along it.
+    law, why = tracking_law(s, res, s.limits if lim else None)
+    if law is None:
+        solver.update(success=False, message=why)
+        return None, solver
+    solver["tvlqr_build_s"] = law.build_time
+    return simulate(s.model, s.eq.x, s.t_f, law, dt_output=min(case.dt_output, s.t_f / 100)), solver
+
+
+def solve_from_stall_safe(s: Setup, spec, first):
+    """(result, both solves' status): an aero OCP stopped at its iteration limit (its optimum heads for large alpha),
+    re-solved from the plan of the same OCP with the alpha-beta bound added, a feasible start (it only adds a constraint)."""
+    stall = solve_ocp(s.model, replace(spec, constraints=tuple(spec.constraints) + (AngleOfAttackBounds(AOA_LIMIT),)), diagnose=False)
+    info = {"first": {"status": first.status, "iterations": first.iterations, "solve_time_s": first.solve_time, "message": first.message},
+            "stall_safe": {"status": stall.status, "iterations": stall.iterations, "solve_time_s": stall.solve_time}}
+    if not stall.success:
+        return first, info
+    res = solve_ocp(s.model, replace(spec, warm_start=(stall.x, stall.u[: spec.N])))
+    info["from_stall_safe"] = {"status": res.status, "iterations": res.iterations, "solve_time_s": res.solve_time}
+    return res, info
+
+
+def tracking_law(s: Setup, res, limits):
+    """(TVLQR, '') or (None, why): a TVLQR (Bryson weights) along the plan at 1 s, the OCP's own law (inner gain and the
+    correction, linear between nodes) flown from x0: it differs from the nodes by the defects only. Robustness reuses it."""
     own = TimeVaryingFeedback(res.t, np.repeat(res.inner_gain[None], res.t.size, axis=0), res.correction, s.eq.x, s.eq.u, limits=limits)
     plan = simulate(s.model, s.eq.x, s.t_f, own, dt_output=1.0)
     if not plan.success:
-        solver.update(success=False, message=f"the plan flown by its own law failed: {plan.message}")
-        return None, solver
-    law = tvlqr(s.model, plan, s.Qb, s.R, limits=limits, u_hold="linear")
-    solver["tvlqr_build_s"] = law.build_time
-    return simulate(s.model, s.eq.x, s.t_f, law, dt_output=min(case.dt_output, s.t_f / 100)), solver
+        return None, f"the plan flown by its own law failed: {plan.message}"
+    return tvlqr(s.model, plan, s.Qb, s.R, limits=limits, u_hold="linear"), ""
 
 
 def defect_summary(s: Setup, spec, res) -> dict:
@@ -314,7 +309,8 @@ def fly_mpc(s: Setup, case: Case, lim: bool, slack: bool, aoa: bool):
     att = [s.model.state_names.index(n) for n in ("Phi", "Theta", "Psi", "p", "q", "r")]
     Q_inner[att, att] = s.Qb[att, att]
     block = max(1, int(round(s.t_f / case.mpc_dt / case.mpc_blocks)))
-    mpc = PrestabilisedMPC(s.lin, s.Q, s.R, s.S_f, s.z_f, s.eq, s.t_f, case.mpc_dt, limits, x_min, block=block, inner_weights=(Q_inner, s.R))
+    mpc = PrestabilisedMPC(s.lin, s.Q, s.R, case.mpc_terminal_scale * s.S_f, s.z_f, s.eq, s.t_f, case.mpc_dt, limits, x_min, block=block,
+                           inner_weights=(Q_inner, s.R))
     traj = simulate(s.model, s.eq.x, s.t_f, mpc, dt_output=min(case.dt_output, s.t_f / 100), limits=limits)
     steps = mpc.steps
     bad = sum(not st.success for st in steps)
@@ -348,29 +344,29 @@ def figure_data(s: Setup, traj, every: float = 10.0) -> dict:
 
 
 def reach_record(r: Reach) -> dict:
-    """The largest diagonal change (theta_1 = phi_1 = a fraction of the maneuver's) the limits allow: bisection on the
-    fraction, each trial the OCP with the limits, eps >= 0 and a hard terminal target. A converged trial is a feasible
-    plan (a certificate); the smallest failed one records Ipopt's status and the diagnosis (the binding constraint)."""
-    s1 = setup(r.maneuver, r.control)
-    trials, lo, hi = [], 0.0, 1.0
-    for k in range(r.bisections + 1):
-        frac = 1.0 if k == 0 else 0.5 * (lo + hi)
-        s = setup(r.maneuver, r.control, frac)
-        spec = ocp_spec(s, r, ocp_constraints(s, True, True, False) + [TerminalTarget(("theta_1", "phi_1"))], warm=warm_start(s, r, True))
-        res = solve_ocp(s.model, spec)
-        trials.append({"fraction": frac, "change_deg": frac * np.degrees(MANEUVERS[r.maneuver][0]["theta_1"]), "success": res.success,
-                       "status": res.status, "message": res.message, "iterations": res.iterations, "solve_time_s": res.solve_time})
-        if res.success:
-            lo = frac
-            if k == 0:
-                break
-        else:
-            hi = frac
-    flown = 1.0 if lo == 1.0 else float(np.floor(r.reachable_fraction * lo * 100) / 100)
-    first_fail = next((t for t in trials if not t["success"] and t["fraction"] == hi), None)
-    return {"maneuver": r.maneuver, "control": r.control, "t_f_s": s1.t_f, "reachable_fraction": lo, "unreached_fraction": hi,
-            "reachable_change_deg": lo * np.degrees(MANEUVERS[r.maneuver][0]["theta_1"]), "flown_scale": flown,
-            "binding": first_fail["message"] if first_fail else "", "trials": trials}
+    """The largest theta_1 change reachable in t_f within the limits, eps >= 0 and |alpha|, |beta| <= 20 deg, by one OCP
+    that maximises it: theta_1's target is put beyond reach (`reach_target` x the change), where ½ S (theta_1 - target)^2
+    falls as theta_1(t_f) grows (the running cost shifts the optimum slightly); phi_1 keeps its target. Binding: the
+    plan's active constraints. (A bisection on a hard target without the alpha-beta bound stopped at 300 iterations
+    from 0.5 deg on, identically at +-10 and +-20 deg: the optimum heads for alpha near 90 deg, where no stall limits lift.)"""
+    s = setup(r.maneuver, r.control)
+    i_th = s.model.state_names.index("theta_1")
+    z_f = s.z_f.copy()
+    z_f[i_th] = r.reach_target * s.z_f[i_th]
+    cons = ocp_constraints(s, True, True, True)
+    res = solve_ocp(s.model, ocp_spec(s, r, cons, warm=warm_start(s, r, True), z_f=z_f))
+    full = float(np.degrees(s.z_f[i_th]))
+    out = {"maneuver": r.maneuver, "control": r.control, "t_f_s": s.t_f, "success": res.success, "status": res.status,
+           "message": res.message, "iterations": res.iterations, "solve_time_s": res.solve_time, "reach_target_deg": r.reach_target * full,
+           "reachable_fraction": 0.0, "reachable_change_deg": 0.0, "flown_scale": 0.0, "binding": res.message}
+    if res.success:
+        reached = res.x[-1] - s.eq.x
+        frac = float(reached[i_th] / s.z_f[i_th])
+        flown = 1.0 if frac >= 1.0 else float(np.floor(r.reachable_fraction * frac * 100) / 100)
+        active = [a["name"] for a in res.activity if a["n_active"] > 0]
+        out.update(reachable_fraction=frac, reachable_change_deg=frac * full, flown_scale=flown, binding=", ".join(active) or "-",
+                   phi_1_reached_deg=float(np.degrees(reached[s.model.state_names.index("phi_1")])), predicted_cost=res.cost)
+    return out
 
 
 def mpc_vs_lq(records: list[dict]) -> list[dict]:
@@ -427,12 +423,14 @@ def tables(summary: Summary) -> dict[str, str]:
         L.append(f"| {c['maneuver']}{scale_tag(c)} | {c['control']} | {c['controller']} | "
                  f"{'yes' if c['completed'] else 'no'} | {'yes' if c['success'] else 'no'} | " + " | ".join(cells) +
                  f" | {dstr} | {sv['solve_time_s']:.1f} | {', '.join(c['active_constraints']) or '-'} | {c['message'][:120]} |")
-    L += ["", "## Reachability (hard terminal target on theta_1 = phi_1, limits and eps >= 0)", "",
-          "| maneuver | control | reachable change (deg) | first unreached (deg) | flown version | binding (at the first unreached) |", "|---|---|---|---|---|---|"]
+    L += ["", "## Reachability (an OCP maximising theta_1's change: limits, eps >= 0, |alpha|, |beta| <= 20 deg)", "",
+          "| maneuver | control | solver | reachable theta_1 change (deg) | phi_1 reached (deg) | flown version | binding (active) |",
+          "|---|---|---|---|---|---|---|"]
     for r in s["reachability"]:
         full = np.degrees(MANEUVERS[r["maneuver"]][0]["theta_1"])
-        L.append(f"| {r['maneuver']} | {r['control']} | {r['reachable_change_deg']:.3f} | {r['unreached_fraction'] * full:.3f} | "
-                 f"x{r['flown_scale']:.2f} ({r['flown_scale'] * full:.2f} deg) | {r['binding'][:160] or '-'} |")
+        L.append(f"| {r['maneuver']} | {r['control']} | {r['status']}, {r['iterations']} it | {r['reachable_change_deg']:.3f} | "
+                 f"{r.get('phi_1_reached_deg', float('nan')):.3f} | x{r['flown_scale']:.2f} ({r['flown_scale'] * full:.2f} deg) | "
+                 f"{r['binding'][:160] or '-'} |")
     return {"table.md": "\n".join(L) + "\n"}
 
 

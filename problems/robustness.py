@@ -50,7 +50,6 @@ from tether_ocp.perturbations import PAPER_STATION_KEEPING  # noqa: E402
 from tether_ocp.prestabilised_mpc import PrestabilisedMPC  # noqa: E402
 from tether_ocp.studies import Summary, SweepOptions, main  # noqa: E402
 from tether_ocp.sweep import failed_cases, run_cases  # noqa: E402
-from tether_ocp.tvlqr import tvlqr  # noqa: E402
 
 NAME, VERSION = "robustness", 1
 MANEUVER, CONTROL = "maneuver_1", "aero_10deg"
@@ -93,18 +92,18 @@ UNCERTAINTIES = (
 class Config:
     seed: int = 20261217
     n_samples: int = 200  # per controller (the same samples for each)
-    # the OCP + TVLQR law is left out: its replay of the plan tumbles at t = 6.6 s even on the nominal model with the
-    # current tether_ocp.ocp / tvlqr (the ablation's fly_ocp reproduced from x_eq), so every sample would fail for that reason
-    controllers: tuple[str, ...] = ("SK aero LQR", "SK reaction LQR", "M1 LQ saturated", "M1 MPC")
+    controllers: tuple[str, ...] = tuple(CONTROLLERS)
     uncertainties: tuple[Uncertainty, ...] = UNCERTAINTIES
     orbits: float = 2.0  # station keeping
     sk_dt_output: float = 10.0
     N: int = 100  # OCP intervals
-    ocp_integrator: str = "radau"
-    ocp_substeps: int = 1
+    ocp_integrator: str = "radau"  # the OCP's discretization: the ablation's (constraint_ablation.Config)
+    ocp_degree: int = 3
+    ocp_substeps: int = 2
     ocp_max_iter: int = 300
     mpc_dt: float = 2.0
     mpc_blocks: int = 30
+    mpc_terminal_scale: float = 2.0  # the ablation's MPC: terminal weight 2 x S_f (see constraint_ablation.Config)
     dt_output: float = 5.0
     maneuver_impulse_scale: float = 0.01  # maneuver 1 starts from this share of the drawn impulse (the full one drifts theta_1 by ~10 deg in 2000 s)
 
@@ -123,10 +122,12 @@ class Case:
     sk_dt_output: float
     N: int
     ocp_integrator: str
+    ocp_degree: int
     ocp_substeps: int
     ocp_max_iter: int
     mpc_dt: float
     mpc_blocks: int
+    mpc_terminal_scale: float
     dt_output: float
     maneuver_impulse_scale: float
 
@@ -151,8 +152,8 @@ def draw_samples(cfg: Config) -> list[dict[str, float]]:
 
 
 def study_cases(cfg: Config) -> list[Case]:
-    knobs = {k: getattr(cfg, k) for k in ("orbits", "sk_dt_output", "N", "ocp_integrator", "ocp_substeps", "ocp_max_iter", "mpc_dt", "mpc_blocks", "dt_output",
-                                   "maneuver_impulse_scale")}
+    knobs = {k: getattr(cfg, k) for k in ("orbits", "sk_dt_output", "N", "ocp_integrator", "ocp_degree", "ocp_substeps", "ocp_max_iter",
+                                          "mpc_dt", "mpc_blocks", "mpc_terminal_scale", "dt_output", "maneuver_impulse_scale")}
     samples = draw_samples(cfg)
     # sample-major: a run cut short has the same samples done for every controller
     return [Case(c, i, tuple(s.items()), **knobs) for i, s in enumerate(samples) for c in cfg.controllers]
@@ -218,9 +219,9 @@ def case_record(case: Case) -> dict:
 def fly_sk(case: Case, control: str, v: dict) -> dict:
     """Station keeping: the study's LQR on the nominal model, the truth with the study's perturbations and the drawn values."""
     params = paper_1994()
-    model = build_model(params, 1, control)
+    model = build_model(params, 1, control, tether_mass="none")  # the paper's massless, drag-free tether, as in the studies
     eq = find_equilibrium(model)
-    truth = build_model(PAPER_STATION_KEEPING.apply(truth_params(params, v)), 1, control)
+    truth = build_model(PAPER_STATION_KEEPING.apply(truth_params(params, v)), 1, control, tether_mass="none")
     res = sk.design(model, eq, sk.Config().tether_weight, sk.Config().control_scale)[0]
     law = StateFeedback(res.K, eq.x, eq.u)
     T = case.orbits * params.orbit.period
@@ -249,21 +250,25 @@ def peak_u(control: str, du) -> float:
 
 
 @lru_cache(maxsize=2)
-def ocp_law(N: int, integrator: str, substeps: int, max_iter: int):
-    """The OCP plan (limits and eps >= 0) on the nominal model and its TVLQR, once per worker: (law or None, solver info)."""
+def ocp_law(N: int, integrator: str, degree: int, substeps: int, max_iter: int):
+    """The ablation's "OCP limits+slack" plan on the nominal model and its TVLQR, once per worker: (law or None, solver info)."""
     s = ablation.setup(MANEUVER, CONTROL)
-    knobs = Case("", 0, (), 0.0, 0.0, N, integrator, substeps, max_iter, 0.0, 0, 0.0, 0.0)
+    knobs = ablation.Case(MANEUVER, CONTROL, "OCP limits+slack", 1.0, N, integrator, degree, substeps, max_iter, 0.0, 0, 0.0, 0.0)
     spec = ablation.ocp_spec(s, knobs, ablation.ocp_constraints(s, True, True, False), warm=ablation.warm_start(s, knobs, True))
     res = solve_ocp(s.model, spec)
     info = {"success": res.success, "status": res.status, "message": res.message, "iterations": res.iterations}
-    law = tvlqr(s.model, res.trajectory, s.Qb, s.R, limits=s.limits) if res.success else None
+    law = None
+    if res.success:  # the ablation's law: the plan flown by its own inner loop at 1 s, then a TVLQR along it
+        law, why = ablation.tracking_law(s, res, s.limits)
+        if law is None:
+            info.update(success=False, message=why)
     return law, info
 
 
 def fly_maneuver(case: Case, kind: str, slack: bool, v: dict) -> dict:
     """Maneuver 1 by the saturated terminal LQ law, the OCP plan with its TVLQR, or the MPC, on the drawn truth."""
     s = ablation.setup(MANEUVER, CONTROL)
-    truth = build_model(truth_params(paper_1994(), v), 1, "aero")
+    truth = build_model(truth_params(paper_1994(), v), 1, "aero", tether_mass="none")
     x0 = initial_state(s.model, s.eq.x, v, case.maneuver_impulse_scale)
     dt = min(case.dt_output, s.t_f / 100)
     solver = {"success": True, "message": ""}
@@ -271,7 +276,7 @@ def fly_maneuver(case: Case, kind: str, slack: bool, v: dict) -> dict:
         law = TimeVaryingFeedback.from_lq(ablation.terminal_lq(s), s.eq, limits=s.limits)
         traj = simulate(truth, x0, s.t_f, law, dt_output=dt)
     elif kind == "ocp":
-        law, solver = ocp_law(case.N, case.ocp_integrator, case.ocp_substeps, case.ocp_max_iter)
+        law, solver = ocp_law(case.N, case.ocp_integrator, case.ocp_degree, case.ocp_substeps, case.ocp_max_iter)
         traj = simulate(truth, x0, s.t_f, law, dt_output=dt) if law is not None else None
     else:
         traj, solver = fly_mpc(s, case, truth, x0)
@@ -301,7 +306,7 @@ def fly_mpc(s, case: Case, truth, x0):
     att = [s.model.state_names.index(n) for n in ("Phi", "Theta", "Psi", "p", "q", "r")]
     Q_inner[att, att] = s.Qb[att, att]
     block = max(1, int(round(s.t_f / case.mpc_dt / case.mpc_blocks)))
-    mpc = PrestabilisedMPC(s.lin, s.Q, s.R, s.S_f, s.z_f, s.eq, s.t_f, case.mpc_dt, s.limits, x_min, block=block, inner_weights=(Q_inner, s.R))
+    mpc = PrestabilisedMPC(s.lin, s.Q, s.R, case.mpc_terminal_scale * s.S_f, s.z_f, s.eq, s.t_f, case.mpc_dt, s.limits, x_min, block=block, inner_weights=(Q_inner, s.R))
     traj = simulate(truth, x0, s.t_f, mpc, dt_output=min(case.dt_output, s.t_f / 100), limits=s.limits)
     bad = sum(not st.success for st in mpc.steps)
     return traj, {"success": bool(mpc.steps) and bad == 0, "message": f"{bad} of {len(mpc.steps)} QPs not solved" if bad else ""}

@@ -53,15 +53,15 @@ def test_truth_model_differs_from_nominal_by_the_drawn_factors():
     assert H(t.atmosphere) == pytest.approx(1.1 * H(base.atmosphere), rel=1e-6)
     assert (t.aero.Cm_alpha, t.tether.EA, t.vehicle.mass, t.aero.CD) == pytest.approx((-0.1, 0.9e4, 420.0, 1.76))
     # the truth's equilibrium moves: more density, more drag, the tether trails further back
-    eq_n = find_equilibrium(build_model(base, 1, "aero"))
-    eq_t = find_equilibrium(build_model(t, 1, "aero"))
+    eq_n = find_equilibrium(build_model(base, 1, "aero", tether_mass="none"))
+    eq_t = find_equilibrium(build_model(t, 1, "aero", tether_mass="none"))
     assert eq_n.success and eq_t.success
     assert abs(eq_t.x[0] - eq_n.x[0]) > 1e-4 or abs(eq_t.x[1] - eq_n.x[1]) > 1e-4
 
 
 def test_initial_state_is_the_papers_impulse_at_the_nominal_draw():
     from tether_ocp.paper_data import paper_perturbed_state
-    m = build_model(paper_1994(), 1, "aero")
+    m = build_model(paper_1994(), 1, "aero", tether_mass="none")
     eq = find_equilibrium(m)
     np.testing.assert_allclose(R.initial_state(m, eq.x, NOMINAL), paper_perturbed_state(m, eq.x), rtol=1e-12, atol=1e-15)
     np.testing.assert_allclose(R.initial_state(m, eq.x, NOMINAL, 0.5) - eq.x, 0.5 * (paper_perturbed_state(m, eq.x) - eq.x), rtol=1e-9, atol=1e-15)
@@ -74,6 +74,17 @@ def test_maneuver_case_nominal_truth_meets_the_target():
     rec = R.case_record(case)
     assert rec["completed"] and rec["success"], rec["message"]
     assert rec["miss"] < 0.1 and rec["peak_u"] == pytest.approx(10.0)
+
+
+@pytest.mark.slow
+def test_ocp_tvlqr_case_nominal_truth_meets_the_target():
+    # the ablation's "OCP limits+slack" plan of maneuver 1 at +-10 deg, flown by its TVLQR on the nominal truth (a 1 %
+    # impulse): on target (the ablation flies it from the equilibrium with a 0.029 deg miss) and within its limits
+    case = R.study_cases(R.Config(n_samples=1))[0]
+    case = replace(case, controller="M1 OCP + TVLQR", values=tuple(NOMINAL.items()))
+    rec = R.case_record(case)
+    assert rec["completed"] and rec["success"], rec["message"]
+    assert rec["miss"] < 0.1 and rec["peak_u"] <= 10.0 + 1e-9 and rec["min_eps_m"] > 0.0
 
 
 def test_quick_config_end_to_end(tmp_path, monkeypatch):
