@@ -245,9 +245,9 @@ def fly_ocp(s: Setup, case: Case, lim: bool, slack: bool, aoa: bool):
     """The OCP, flown on the nonlinear model by a time-varying LQR along its own trajectory."""
     cons = ocp_constraints(s, lim, slack, aoa)
     spec = ocp_spec(s, case, cons, warm=warm_start(s, case, bool(cons)))
-    res = solve_ocp(s.model, spec)
-    retry = None
-    if res.status == "Maximum_Iterations_Exceeded" and s.model.control == "aero" and not aoa:
+    retryable = s.model.control == "aero" and not aoa  # a failure is diagnosed after the retry, not twice
+    res, retry = solve_ocp(s.model, spec, diagnose=not retryable), None
+    if retryable and res.status == "Maximum_Iterations_Exceeded":
         res, retry = solve_from_stall_safe(s, spec, res)
     solver = {"success": res.success, "status": res.status, "message": res.message, "solve_time_s": res.solve_time,
               "iterations": res.iterations, "predicted_cost": res.cost if res.success else None, "activity": res.activity,
