@@ -92,6 +92,10 @@ UNCERTAINTIES = (
 class Config:
     seed: int = 20261217
     n_samples: int = 200  # per controller (the same samples for each)
+    # the OCP + TVLQR law flies the first `ocp_samples` of them: its closed loop steps CVODES through the TVLQR's 2000
+    # one-second pieces, 30-70 s a sample on the shared 2-core machine against 0.5-7 s for the other laws (the OCP itself
+    # is solved once per worker)
+    ocp_samples: int = 60
     controllers: tuple[str, ...] = tuple(CONTROLLERS)
     uncertainties: tuple[Uncertainty, ...] = UNCERTAINTIES
     orbits: float = 2.0  # station keeping
@@ -156,7 +160,8 @@ def study_cases(cfg: Config) -> list[Case]:
                                           "mpc_dt", "mpc_blocks", "mpc_terminal_scale", "dt_output", "maneuver_impulse_scale")}
     samples = draw_samples(cfg)
     # sample-major: a run cut short has the same samples done for every controller
-    return [Case(c, i, tuple(s.items()), **knobs) for i, s in enumerate(samples) for c in cfg.controllers]
+    return [Case(c, i, tuple(s.items()), **knobs) for i, s in enumerate(samples) for c in cfg.controllers
+            if CONTROLLERS[c][0] != "ocp" or i < cfg.ocp_samples]
 
 
 @dataclass(frozen=True)
@@ -319,7 +324,8 @@ def run(cfg: Config = Config(), options: SweepOptions = SweepOptions()) -> Summa
     recs = [r for r in sweep.records if "error_type" not in r]
     names = [u.name for u in cfg.uncertainties]
     per = {c: controller_stats([r for r in recs if r["controller"] == c], names) for c in cfg.controllers}
-    record = {"config": asdict(cfg), "n_samples": cfg.n_samples, "success_rule": success_rule(), "controllers": per,
+    record = {"config": asdict(cfg), "n_samples": cfg.n_samples, "n_samples_per_controller": {c: per[c].get("n", 0) for c in per},
+              "success_rule": success_rule(), "controllers": per,
               "headline": headline(per), "cases": recs, **failed_cases(sweep)}
     return Summary(NAME, record, started=started, sweep=sweep.info)
 
@@ -401,7 +407,7 @@ def headline(per: dict) -> list[str]:
 def tables(summary: Summary) -> dict[str, str]:
     s = summary.record
     L = ["# Robustness (laws designed on the nominal faithful Table 1 model, n = 1; flown on perturbed truth models)", "",
-         f"{s['n_samples']} samples per controller (seed {s['config']['seed']}). Miss: station keeping, the transient ratio (last quarter "
+         f"{s['n_samples']} samples per controller (seed {s['config']['seed']}; column n: the samples flown). Miss: station keeping, the transient ratio (last quarter "
          "over first orbit, success <= 0.1); maneuver 1, the larger final miss on theta_1, phi_1 (deg, success <= 0.1 deg). Peak u: deg "
          "(aero) or N (reaction). Driver: the parameter whose rank correlation with the miss is largest.", "",
          "| controller | n | success | miss p5 / p50 / p95 | peak u p50 / p95 | peak attitude p95 (deg) | min eps (m) | time at limit p50 (s) | "
@@ -436,13 +442,13 @@ def figures(summary: Summary):
         for c in [c for c in s["controllers"] if c.lower().startswith(g)]:
             m = np.sort([r["miss"] for r in s["cases"] if r["controller"] == c and r.get("miss") is not None])
             if m.size:
-                ax.step(m, np.arange(1, m.size + 1) / s["n_samples"], where="post", label=c)
+                ax.step(m, np.arange(1, m.size + 1) / s["controllers"][c]["n"], where="post", label=f"{c} ({s['controllers'][c]['n']})")
         ax.axvline(thr, color="k", ls=":", label="success threshold")
         ax.set_xscale("log")
         ax.set(xlabel=xl, ylabel="share of samples with miss <= x (-)", title=f"{title}: empirical CDF of the miss", ylim=(0, 1.02))
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(0, -0.15), ncol=2)
-    fig.suptitle(f"Robustness: {s['n_samples']} perturbed truth models per law (designed on the nominal model)\n"
+    fig.suptitle(f"Robustness: up to {s['n_samples']} perturbed truth models per law (in the legend; designed on the nominal model)\n"
                  "runs that did not finish keep the CDF below 1", fontsize=11)
     fig.tight_layout()
     yield "miss_cdf.png", fig
