@@ -7,12 +7,17 @@ the dynamics, u = u_eq - K (x - x_eq) + c with the correction c continuous and p
 "linear"``), two 3-point Radau IIA steps per 20 s interval (``--substeps 1 --degree 4``: the cheaper setting that
 passes on maneuver 1 but not on maneuver 2 at +-20 deg, rates 2.2 %). Warm start: the saturated terminal-LQ closed loop sampled at
 the nodes. Prints, per solver (Ipopt, fatrop, and the same discretization written as a plain CasADi ``Opti`` direct
-collocation solved by Ipopt), the median of 3 solves: success, iterations, cost, build time, solver wall time and its
-split (function evaluations vs the rest: the KKT factorizations), the active constraints; then the one-interval
-defects of the plan (each interval replayed by CVODES from the plan's node under the plan's law, as a share of each
-state's excursion) and PASS/FAIL against the targets: attitude and rate defects <= 1 %, tether <= 0.1 %; solve <= 10 s
-with the default solver on the 2-core machine; >= 3x faster than the Opti baseline.
+collocation solved by Ipopt), the median of 3 solves: success, iterations, cost, build time (transcription, solver
+construction, initial guess; for Opti the graph and nlpsol's construction), solve time (Ipopt's own wall time) and its
+split by oracle (nlp_f, nlp_g, nlp_grad_f, nlp_jac_g, nlp_hess_l, and the rest: the KKT factorizations and Ipopt's
+own work), the active constraints; then the one-interval defects of the plan (each interval replayed by CVODES from
+the plan's node under the plan's law, as a share of each state's excursion) and PASS/FAIL against the targets:
+attitude and rate defects <= 1 %, tether <= 0.1 %; solve <= 10 s with the default solver on the 2-core machine;
+>= 3x faster than the Opti baseline. The Ipopt row uses ``derivatives="interval"`` (the Jacobian and Hessian assembled
+from each interval's own derivatives: seconds of build); ``--expand`` adds one solve with the default ``"expand"`` (the
+whole NLP expanded before differentiation: minutes of build) for the comparison of build times and iterates.
 Run: python bench/ocp.py [--quick] [--step S] [--solver ipopt|fatrop|all] [--substeps K] [--degree D] [--limit DEG] [--repeats R]
+[--expand]
 (--quick: a 200 s move at N = 10, Ipopt and Opti only, one solve each; under a minute.)
 """
 
@@ -38,7 +43,9 @@ ATTITUDE = ("Phi", "Theta", "Psi", "p", "q", "r")
 
 def problem(t_f, angle_deg, N, limit_deg, options):
     """(model, spec) of the benchmark maneuver, warm-started from the saturated terminal-LQ closed loop."""
-    m = build_model(paper_1994(), 1, "aero")
+    # the paper's massless tether (the model these timings were first measured on; with the tether's mass lumped on
+    # the vehicle the saturated terminal-LQ warm start leaves the model's range at +-5 deg)
+    m = build_model(paper_1994(), 1, "aero", tether_mass="none")
     eq = find_equilibrium(m)
     lin = linearize(m, eq)
     Qb, R, S_f = maneuver_weights(m, eq.x, TERMINAL_LIMITS)
@@ -70,6 +77,7 @@ def opti_baseline(m, spec):
     eps = [i for i, n in enumerate(m.state_names) if n.startswith("eps_")]
     cb = next(c for c in spec.constraints if isinstance(c, ControlBounds))
     lim = next(c.limit for c in spec.constraints if isinstance(c, AngleOfAttackBounds))
+    t_build = time.perf_counter()
     opti = ca.Opti()
     Xs, Vs = opti.variable(nxa, N + 1), opti.variable(nu, N)
     X, V = xe[:, None] + Dx[:, None] * Xs, ve[:, None] + Dv[:, None] * Vs
@@ -108,9 +116,10 @@ def opti_baseline(m, spec):
         opti.subject_to((X[:, k + 1] - xa) / Dx == 0)
     miss = X[:, N] - xe - za
     opti.minimize(J + 0.5 * ca.dot(miss, Sa @ miss))
-    opti.solver("ipopt", {"print_time": False}, {"print_level": 0, "sb": "yes", "tol": opts.tol, "max_iter": opts.max_iter,
+    opti.solver("ipopt", {"print_time": False, "record_time": True}, {"print_level": 0, "sb": "yes", "tol": opts.tol, "max_iter": opts.max_iter,
                                                  "mumps_pivtol": 1e-4})
     t0 = time.perf_counter()
+    build = t0 - t_build
     try:
         opti.solve()
         ok = True
@@ -118,15 +127,45 @@ def opti_baseline(m, spec):
         ok = False
     wall = time.perf_counter() - t0
     st = opti.stats()
+    solve = float(st.get("t_wall_total", wall))  # Ipopt's own time; the rest of opti.solve() is nlpsol's construction
+    g, lbg, ubg, lam = (np.array(opti.debug.value(e)).ravel() for e in (opti.g, opti.lbg, opti.ubg, opti.lam_g))
+    lam_max = max(1.0, float(np.max(np.abs(lam), initial=0.0)))
+    ineq = lbg < ubg
+    near = np.minimum(np.abs(g - lbg), np.abs(g - ubg)) <= 1e-6 * np.where(np.isfinite(ubg - lbg), ubg - lbg, 1.0)
+    active = int(np.sum(ineq & ((np.abs(lam) > 1e-8 * lam_max) | near)))
     return dict(success=ok and st.get("success", False), iterations=st.get("iter_count", -1), cost=float(opti.debug.value(opti.f)),
-                solve=wall, fe=sum(v for k, v in st.items() if k.startswith("t_wall_nlp")), status=st.get("return_status", "?"))
+                build=build + wall - solve, solve=solve, phases=_phases(st), status=st.get("return_status", "?"),
+                active=f"{active} of {int(ineq.sum())} inequality rows")
 
 
-def _row(name, runs, active=""):
-    r = runs[int(np.argsort([x["solve"] for x in runs])[len(runs) // 2])]
-    print(f"| {name} | {r['success']} | {r['status']} | {r['iterations']} | {r['cost']:.6g} | {r.get('build', float('nan')):.1f} s | "
-          f"{r['solve']:.2f} s | {r['fe']:.2f} s | {r['solve'] - r['fe']:.2f} s | {active} |", flush=True)
+PHASES = ("nlp_f", "nlp_g", "nlp_grad_f", "nlp_jac_g", "nlp_hess_l")
+
+
+def _phases(stats: dict) -> dict:
+    """Ipopt's wall time per oracle (s) and the rest (the KKT factorizations and Ipopt's own work)."""
+    ph = {k: float(stats.get(f"t_wall_{k}", 0.0)) for k in PHASES}
+    ph["rest"] = float(stats.get("t_wall_total", 0.0)) - sum(ph.values())
+    return ph
+
+
+def _row(name, runs):
+    """Print the run with the median solve time; the build and each phase are medians over the runs too."""
+    r = dict(runs[int(np.argsort([x["solve"] for x in runs])[len(runs) // 2])])
+    r["build"] = float(np.median([x["build"] for x in runs]))
+    ph = {k: float(np.median([x["phases"][k] for x in runs])) for k in (*PHASES, "rest")}
+    print(f"| {name} | {r['success']} | {r['status']} | {r['iterations']} | {r['cost']:.12g} | {r['build']:.1f} s | {r['solve']:.2f} s | "
+          + " | ".join(f"{ph[k]:.2f}" for k in (*PHASES, "rest")) + f" | {r['active']} |", flush=True)
     return r
+
+
+def _ocp_runs(m, spec, reps):
+    runs = []
+    for _ in range(reps):
+        r = solve_ocp(m, spec)
+        runs.append(dict(success=r.success, status=r.status, iterations=r.iterations, cost=r.cost, build=r.timing["build_s"],
+                         solve=r.timing.get("t_wall_total", r.solve_time), phases=_phases(r.timing), result=r,
+                         active=", ".join(f"{c.name} {c.n_active}/{c.n_total}" for c in r.reports)))
+    return runs
 
 
 def main() -> None:
@@ -138,6 +177,8 @@ def main() -> None:
     ap.add_argument("--limit", type=float, default=5.0, help="deflection limit, deg (default 5: binds)")
     ap.add_argument("--solver", default="all", choices=("ipopt", "fatrop", "all"))
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--expand", action="store_true",
+                    help="also one Ipopt solve with derivatives='expand' (the default: minutes of build)")
     args = ap.parse_args()
     t_f, angle = (200.0, 0.1) if args.quick else (2000.0, 1.0)
     N = 10 if args.quick else max(1, int(round(t_f / args.step)))
@@ -145,22 +186,27 @@ def main() -> None:
     solvers = ("ipopt",) if args.quick or args.solver == "ipopt" else ("fatrop",) if args.solver == "fatrop" else ("ipopt", "fatrop")
     print(f"maneuver +{angle:g} deg in {t_f:g} s, N = {N}, +-{args.limit:g} deg, slack, |alpha|, |beta| <= 20 deg; "
           f"inner LQR gain, linear hold, Radau {args.degree} points, {args.substeps} steps per interval; medians of {reps}")
-    print("| solver | success | status | iterations | cost | build | solve | function evaluations | rest (KKT) | active |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+    print("| solver | success | status | iterations | cost | build | solve (Ipopt wall) | " + " | ".join(PHASES)
+          + " | rest (KKT, Ipopt) | active |")
+    print("|---" * (9 + len(PHASES)) + "|")
     res = {}
+
+    def options(solver, **kw):
+        return OCPOptions(integrator="radau", substeps=args.substeps, degree=args.degree, control_hold="linear", solver=solver,
+                          max_iter=300, **kw)
     for solver in solvers:
-        opts = OCPOptions(integrator="radau", substeps=args.substeps, degree=args.degree, control_hold="linear", solver=solver, max_iter=300)
-        m, spec = problem(t_f, angle, N, args.limit, opts)
-        runs = []
-        for _ in range(reps):
-            r = solve_ocp(m, spec)
-            runs.append(dict(success=r.success, status=r.status, iterations=r.iterations, cost=r.cost, build=r.timing["build_s"],
-                             solve=r.solve_time, fe=sum(v for k, v in r.timing.items() if k.startswith("t_wall_nlp")), result=r))
-        active = ", ".join(f"{c.name} {c.n_active}/{c.n_total}" for c in runs[0]["result"].reports)
-        res[solver] = _row(solver, runs, active)
-    m, spec = problem(t_f, angle, N, args.limit, OCPOptions(integrator="radau", substeps=args.substeps, degree=args.degree,
-                                                             control_hold="linear", max_iter=300))
+        m, spec = problem(t_f, angle, N, args.limit, options(solver, **({"derivatives": "interval"} if solver == "ipopt" else {})))
+        res[solver] = _row(solver + (" (derivatives='interval')" if solver == "ipopt" else " (expanded NLP)"), _ocp_runs(m, spec, reps))
+    if args.expand:
+        m, spec = problem(t_f, angle, N, args.limit, options("ipopt", derivatives="expand"))
+        res["expand"] = _row("ipopt (derivatives='expand', the default)", _ocp_runs(m, spec, 1))
+    m, spec = problem(t_f, angle, N, args.limit, options("ipopt"))  # Opti reads the discretization only
     res["opti"] = _row("Opti (Ipopt)", [opti_baseline(m, spec) for _ in range(reps)])
+    if "ipopt" in res:
+        for k in ("expand", "opti"):
+            if k in res:
+                rel = abs(res[k]["cost"] - res["ipopt"]["cost"]) / abs(res["ipopt"]["cost"])
+                print(f"{k} vs ipopt: cost relative difference {rel:.1e}, iterations {res[k]['iterations']} vs {res['ipopt']['iterations']}")
     plan = res[solvers[0]]["result"]
     t0 = time.perf_counter()
     d = interval_defects(m, spec, plan)
@@ -171,10 +217,13 @@ def main() -> None:
           f"tether <= 0.1 %: {teth:.3%} -> {'PASS' if teth <= 1e-3 else 'FAIL'}")
     if "ipopt" in res:
         t = res["ipopt"]["solve"]
-        print(f"solve <= 10 s (Ipopt, default): {t:.2f} s -> {'PASS' if t <= 10.0 else 'FAIL'}")
+        tb = res["ipopt"]["build"] + t
+        print(f"solve <= 10 s (Ipopt, default): {t:.2f} s -> {'PASS' if t <= 10.0 else 'FAIL'}; build + solve {tb:.2f} s -> "
+              f"{'PASS' if tb <= 10.0 else 'FAIL'}")
         ratio = res["opti"]["solve"] / t
         print(f">= 3x faster than the Opti baseline: {ratio:.1f}x (Opti {res['opti']['solve']:.2f} s, {res['opti']['iterations']} iterations) "
-              f"-> {'PASS' if ratio >= 3 else 'FAIL'}")
+              f"-> {'PASS' if ratio >= 3 else 'FAIL'}; build + solve: "
+              f"{(res['opti']['build'] + res['opti']['solve']) / tb:.1f}x")
     print(f"(load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores: scale the times by the machine's business)")
 
 

@@ -3,7 +3,8 @@
 
 The steps of :func:`solve_ocp`: validate the spec against the model, build the transcription
 (:mod:`tether_ocp.ocp.transcription`), create the CasADi solver (Ipopt or fatrop, optionally
-JIT-compiled), make the initial guess (warm start, replay, stage values), call the solver, unpack the
+JIT-compiled; with ``derivatives="interval"`` the Jacobian and Hessian assembled interval by interval,
+:mod:`tether_ocp.ocp._derivatives`), make the initial guess (warm start, replay, stage values), call the solver, unpack the
 solution, report each named constraint (violation, multipliers, activity) and, on an infeasible
 problem, diagnose which constraints conflict. :func:`integrate_controls` replays controls through the
 same discretized dynamics.
@@ -23,6 +24,7 @@ from ..errors import ParameterError, SolverError
 from ..linearization import LinearSystem
 from ..model import TetherModel
 from ..validation import as_matrix
+from ._derivatives import call_derivatives
 from .constraints import AngleOfAttackBounds
 from .inner import inner_law
 from .integrators import _interval, dynamics, replay
@@ -65,6 +67,7 @@ def _aoa_function(model) -> ca.Function:
 def _ipopt_options(opts, verbose: bool) -> dict:
     out = {"ipopt.print_level": 5 if verbose else 0, "print_time": False, "ipopt.max_iter": opts.max_iter, "ipopt.tol": opts.tol,
            "ipopt.sb": "yes", "error_on_fail": False, "expand": True,
+           "record_time": True,  # t_wall_total in the stats (the solve's wall time, for OCPResult.timing)
            # MUMPS' default pivot tolerance (1e-6) misjudges the KKT inertia of these problems (the node
            # states carry no curvature), so Ipopt regularizes a convex QP by 1e4 and crawls: measured
            # 100+ iterations on the linear model where 1e-4 gives the one-step QP solution
@@ -78,7 +81,8 @@ def _ipopt_options(opts, verbose: bool) -> dict:
 def _solver_options(tr: Transcription, opts, verbose: bool) -> dict:
     if opts.solver == "fatrop":
         out = {"fatrop": {"print_level": 10 if verbose else 0, "max_iter": opts.max_iter, "tol": opts.tol, **opts.fatrop_options},
-               "structure_detection": "auto", "equality": tr.equality, "print_time": False, "error_on_fail": False, "expand": True}
+               "structure_detection": "auto", "equality": tr.equality, "print_time": False, "error_on_fail": False, "expand": True,
+               "record_time": True}
     else:
         out = _ipopt_options(opts, verbose)
     if opts.hessian == "limited-memory":
@@ -86,9 +90,26 @@ def _solver_options(tr: Transcription, opts, verbose: bool) -> dict:
     return out
 
 
+def _derivative_options(tr: Transcription, opts) -> dict:
+    """nlpsol's options for ``opts.derivatives`` (without JIT): "interval": the Jacobian and Hessian assembled from the
+    mapped interval functions' own SX derivatives on the unexpanded MX NLP (:mod:`tether_ocp.ocp._derivatives`; the whole
+    NLP expanded instead if it lacks that structure, or with fatrop, whose CasADi interface takes no derivative functions);
+    "graph": CasADi's AD of the MX graph; "expand": one SX graph."""
+    if opts.derivatives == "expand" or (opts.derivatives == "interval" and opts.solver == "fatrop"):
+        return {"expand": True}
+    if opts.derivatives == "graph":
+        return {"expand": False}
+    custom = call_derivatives(tr)
+    if opts.hessian != "exact":
+        custom.pop("hess_lag", None)
+    return {"expand": False, **custom} if custom else {"expand": True}
+
+
 def _make_solver(tr: Transcription, opts, verbose: bool):
     """CasADi's nlpsol for the transcription (JIT-compiled in a scratch directory when ``opts.jit``)."""
     sopts = _solver_options(tr, opts, verbose)
+    if not opts.jit:
+        sopts.update(_derivative_options(tr, opts))
     try:
         if opts.jit:
             # keep the mapped interval functions (not one expanded graph) and compile them with the C compiler;

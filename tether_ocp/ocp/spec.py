@@ -74,6 +74,14 @@ class OCPOptions:
         open loop from x0 through the OCP's own integrator (exact discretized dynamics); for controls already
         piecewise constant on the same grid. Controls sampled from a continuous feedback law drift open loop
         (measured on maneuver 1: 118 Ipopt iterations with replay against 32 without).
+    derivatives : {"expand", "interval", "graph"}
+        How the solver's Jacobian and Hessian are built, the same numbers each way to round-off: "expand" (the whole
+        NLP expanded into one SX graph and differentiated whole; 150–200 s to build at N = 100 on bench/ocp.py, loaded
+        machine), "interval" (each mapped interval function differentiated alone in SX, the blocks assembled on the MX
+        NLP: 7–17 s to build there, the same 58 iterations and cost; but round-off alone changes Ipopt's path on
+        ill-conditioned cases: the ablation's maneuver 1 at +-10 deg took 300 iterations against 120) or "graph"
+        (CasADi's AD of the MX graph: 2–4 times slower to evaluate). fatrop takes no derivative functions ("interval"
+        expands for it); with ``jit`` CasADi's own are compiled.
     """
 
     integrator: Literal["exponential", "collocation", "radau", "rk4"] = "collocation"
@@ -89,6 +97,7 @@ class OCPOptions:
     stage_guess: Literal["auto", "interpolate", "solve"] = "auto"
     warm_start_replay: bool = False
     control_hold: Literal["zero", "linear"] = "zero"
+    derivatives: Literal["expand", "interval", "graph"] = "expand"
 
     def __post_init__(self) -> None:
         if self.hessian == "gauss-newton":
@@ -98,6 +107,7 @@ class OCPOptions:
         check_choice("spec.solver", self.solver, ("ipopt", "fatrop"))
         check_choice("spec.stage_guess", self.stage_guess, ("auto", "interpolate", "solve"))
         check_choice("spec.control_hold", self.control_hold, ("zero", "linear"))
+        check_choice("spec.derivatives", self.derivatives, ("expand", "interval", "graph"))
         for name, lo, hi in (("substeps", 1, None), ("degree", 1, 9), ("max_iter", 0, None)):
             object.__setattr__(self, name, as_int(f"spec.{name}", getattr(self, name), minimum=lo, maximum=hi))
         object.__setattr__(self, "tol", as_float("spec.tol", self.tol, positive=True))

@@ -93,6 +93,9 @@ class Transcription:
         Operating point and scales of the decision variables (SI; the law's with an interval law).
     law : InnerLaw or None
         The interval law (inner gain, linear hold), or None (u held).
+    calls : tuple
+        The NLP's mapped nonlinear calls, (function, count, inputs, outputs) with the MX inputs and outputs of
+        each ``function.map(count)`` call (:mod:`tether_ocp.ocp._hessian` builds the Hessian call by call).
     """
 
     nlp: dict
@@ -114,6 +117,7 @@ class Transcription:
     Dx: np.ndarray
     Du: np.ndarray
     law: object = None
+    calls: tuple = ()
 
     @property
     def equality(self) -> list[bool]:
@@ -210,9 +214,13 @@ def transcribe(f, nx, nu, xnames, spec: OCPSpec, k_axial=None, dfdx=None, law=No
     tk = ca.DM(np.arange(N) * h).T
     if colloc:
         Z = ca.repmat(xed, 1, N * n_in) + ca.diag(Dxd) @ ZI
-        Xn, L, RES = Fm(X[:, :N], Z, U, tk, ca.DM(zr_stage))
+        ins = [X[:, :N], Z, U, tk, ca.DM(zr_stage)]
     else:
-        Xn, L, M = Fm(X[:, :N], U, tk, ca.DM(zr_nodes))
+        ins = [X[:, :N], U, tk, ca.DM(zr_nodes)]
+    outs = Fm(*ins)
+    calls = [(F, N, ins, outs)]
+    Xn, L, M = outs
+    RES = M
     miss = X[:, N] - xed - ca.DM(z_f)
     J = ca.sum2(L) + 0.5 * ca.dot(miss, ca.DM(S_f) @ miss)
 
@@ -227,7 +235,8 @@ def transcribe(f, nx, nu, xnames, spec: OCPSpec, k_axial=None, dfdx=None, law=No
     ctx = dict(nx=nx, nu=nu, N=N, h=h, nX=nX, nU=nU, n_in=n_in, colloc=colloc, xe=xe, ue=ue, Dx=Dx, Du=Du, stage_t=stage_t,
                X=X, M=None if colloc else M, z_f=z_f, xnames=list(xnames), k_axial=k_axial, substeps=opts.substeps)
     _user_constraints(spec, ctx, rows, bounds, law is not None)
-    _path_constraints(spec, dict(ctx, U=U, Z=Z if colloc else M, law=law, aoa=aoa, nx_m=nx_m, radau=opts.integrator == "radau"), rows)
+    _path_constraints(spec, dict(ctx, U=U, Z=Z if colloc else M, law=law, aoa=aoa, nx_m=nx_m, radau=opts.integrator == "radau",
+                                 calls=calls), rows)
     # constraint rows in the solver's order: interval by interval, the gap-closing rows x_{k+1} - F first, then
     # the interval's other rows (fatrop's stage structure; a stable sort keeps each group's own order). `row`
     # maps the solver's rows back to the named groups.
@@ -238,7 +247,7 @@ def transcribe(f, nx, nu, xnames, spec: OCPSpec, k_axial=None, dfdx=None, law=No
     nlp = {"x": w, "f": J, "g": ca.vertcat(*rows.g)[row.tolist()]}
     return Transcription(nlp=nlp, pos=pos, inv=inv, row=row, lbg=np.concatenate(rows.lbg), ubg=np.concatenate(rows.ubg),
                          groups=rows.groups, bounds=bounds, F=F, stage_solver=stage_solver if colloc else None, stage_t=stage_t,
-                         n_in=n_in, nX=nX, nU=nU, xe=xe, ue=ue, Dx=Dx, Du=Du, law=law)
+                         n_in=n_in, nX=nX, nU=nU, xe=xe, ue=ue, Dx=Dx, Du=Du, law=law, calls=tuple(calls))
 
 
 def _path_constraints(spec, c_, rows: _Groups) -> None:
@@ -264,7 +273,9 @@ def _path_constraints(spec, c_, rows: _Groups) -> None:
             lo, hi = control_bounds(c, nu)
             rows.add(c.name, applied, np.tile(lo, t_pts.size), np.tile(hi, t_pts.size), np.repeat(t_pts, nu), np.repeat(stage, nu))
         elif isinstance(c, AngleOfAttackBounds):
-            ab = c_["aoa"].map(t_pts.size)(pts_x[:nx_m, :], applied, ca.DM(t_pts).T)
+            ins = [pts_x[:nx_m, :], applied, ca.DM(t_pts).T]
+            ab = c_["aoa"].map(t_pts.size)(*ins)
+            c_["calls"].append((c_["aoa"], t_pts.size, ins, [ab]))
             rows.add(c.name, ab, -c.limit, c.limit, np.repeat(t_pts, 2), np.repeat(stage, 2))
 
 
