@@ -121,6 +121,10 @@ def run(cfg: Config = Config(), options: SweepOptions = SweepOptions()) -> Summa
                   mpc_terminal_scale=cfg.mpc_terminal_scale, **knobs)
              for mv in cfg.maneuvers for ck in cfg.controls if ck in MANEUVERS[mv][2] for ct in cfg.controllers]
     cases += [replace(c, scale=scales[(c.maneuver, c.control)]) for c in cases if (c.maneuver, c.control) in scales]
+    # beyond reach, the OCPs without the alpha-beta bound head for alpha ~ 90 deg (~20 min each); the bounded one is flown
+    beyond = [c for c in cases if c.scale == 1.0 and (c.maneuver, c.control) in scales and CONTROLLERS[c.controller][0] == "ocp"
+              and not CONTROLLERS[c.controller][3]]
+    cases = [c for c in cases if c not in beyond]
     sweep = run_cases(NAME, VERSION, case_record, cases, options, label=lambda c: f"{c.maneuver} x{c.scale:.2f}, {c.control}, {c.controller}")
     # a record with completed = False is a case that ran and did not finish its flight; one with "error_type" raised
     records = [r for r in sweep.records if "error_type" not in r]
@@ -129,7 +133,8 @@ def run(cfg: Config = Config(), options: SweepOptions = SweepOptions()) -> Summa
     rule = {"final_miss_share_of_change": MISS_SHARE, "ocp_cost_share_off_prediction": COST_SHARE, "claims_tolerance":
             {"limits_share": CLAIM_TOL["limits"], "eps_m": CLAIM_TOL["eps_m"], "aoa_deg": float(np.degrees(CLAIM_TOL["aoa_rad"]))}}
     record = {"config": asdict(cfg), "success_rule": rule, "reachability": reach_records, "cases": records,
-              "mpc_vs_saturated_lq": mpc_vs_lq(records), **({"failed_cases": raised} if raised else {})}
+              "mpc_vs_saturated_lq": mpc_vs_lq(records), "not_flown_beyond_reach": [asdict(c) for c in beyond],
+              **({"failed_cases": raised} if raised else {})}
     return Summary(NAME, record, {"figures": figures}, started=started, sweep=sweep.info)
 
 
@@ -302,9 +307,8 @@ def fly_mpc(s: Setup, case: Case, lim: bool, slack: bool, aoa: bool):
     if slack:
         x_min[s.model.idx_eps_all] = 0.0
     limits = s.limits if lim else ActuatorLimits.symmetric(np.full(s.model.nu, np.inf))
-    # the inner gain: the sampled LQR of Bryson's weights on the attitude and body rates (a stiff attitude loop) and the
-    # index's 1e-3 x Bryson on the tether (bench/mpc.py: 1e-3 x Bryson everywhere pitches fast_2deg at +-20 deg over
-    # within 110 s; Bryson everywhere misses maneuver_2 at +-10 deg by 0.37 deg)
+    # inner gain: sampled LQR, Bryson on attitude and rates, the index's 1e-3 x Bryson on the tether (bench/mpc.py: 1e-3 x
+    # Bryson everywhere pitches fast_2deg at +-20 deg over within 110 s; Bryson everywhere misses maneuver_2 +-10 by 0.37 deg)
     Q_inner = s.Q.copy()
     att = [s.model.state_names.index(n) for n in ("Phi", "Theta", "Psi", "p", "q", "r")]
     Q_inner[att, att] = s.Qb[att, att]
@@ -423,7 +427,8 @@ def tables(summary: Summary) -> dict[str, str]:
         L.append(f"| {c['maneuver']}{scale_tag(c)} | {c['control']} | {c['controller']} | "
                  f"{'yes' if c['completed'] else 'no'} | {'yes' if c['success'] else 'no'} | " + " | ".join(cells) +
                  f" | {dstr} | {sv['solve_time_s']:.1f} | {', '.join(c['active_constraints']) or '-'} | {c['message'][:120]} |")
-    L += ["", "## Reachability (an OCP maximising theta_1's change: limits, eps >= 0, |alpha|, |beta| <= 20 deg)", "",
+    L += ["", "## Reachability (an OCP maximising theta_1's change: limits, eps >= 0, |alpha|, |beta| <= 20 deg)", "Not flown, beyond "
+          "reach: " + (", ".join(sorted({f"{c['maneuver']} {c['control']} {c['controller']}" for c in s.get("not_flown_beyond_reach", [])})) or "-"), "",
           "| maneuver | control | solver | reachable theta_1 change (deg) | phi_1 reached (deg) | flown version | binding (active) |",
           "|---|---|---|---|---|---|---|"]
     for r in s["reachability"]:
