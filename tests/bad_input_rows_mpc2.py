@@ -1,4 +1,5 @@
-"""Bad-input rows of the pre-stabilised MPC (issue 12): PrestabilisedMPC and sampled_lqr_gain, on a double integrator."""
+"""Bad-input rows of the pre-stabilised MPC (issue 12): PrestabilisedMPC and sampled_lqr_gain, on a double integrator;
+and LinearMPC's `solver` choice (issue 14)."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ import numpy as np
 from bad_input_table import Row
 from tether_ocp import ControlDesignError, ParameterError, ShapeError
 from tether_ocp.linearization import LinearSystem
+from tether_ocp.mpc import LinearMPC
 from tether_ocp.prestabilised_mpc import PrestabilisedMPC, sampled_lqr_gain, shrinking_blocks
 
 NAN, INF = float("nan"), float("inf")
@@ -61,4 +63,9 @@ ROWS = [
     Row(B, "more blocks than samples", lambda: shrinking_blocks(5, 6), ParameterError, r"`n_blocks` must be at most"),
     Row(B, "zero blocks", lambda: shrinking_blocks(5, 0), ParameterError, r"`n_blocks` must be"),
     Row(B, "float samples", lambda: shrinking_blocks(5.5, 2), ParameterError, r"`n_samples` must be an integer"),
+    # LinearMPC's solver (its other rows are in bad_input_rows_laws.py)
+    Row("mpc.LinearMPC", "unknown solver", lambda: LinearMPC(A2, B2, I2, I1, dt=0.1, horizon=5, x_eq=np.zeros(2), u_eq=np.zeros(1),
+                                                             solver="qpoases"), ParameterError, r"`solver` must be one of 'daqp', 'osqp'"),
+    Row("mpc.LinearMPC", "solver not a string", lambda: LinearMPC(A2, B2, I2, I1, dt=0.1, horizon=5, x_eq=np.zeros(2),
+                                                                  u_eq=np.zeros(1), solver=None), ParameterError, r"`solver` must be one of"),
 ]

@@ -225,6 +225,51 @@ def test_osqp_agrees_with_ipopt_on_constrained_tracking():
     assert step.cost == pytest.approx(sol.value(opti.f), rel=1e-6)
 
 
+# ---------------------------------------------------------------- the two solvers: DAQP (condensed, default) and OSQP (sparse)
+def test_daqp_condensed_qp_equals_tight_osqp_sparse_qp_where_bounds_bind():
+    """The condensed QP solved by DAQP has the optimum of the sparse QP solved by OSQP at eps 1e-9 with
+    polishing: same plan, states and cost, with input and state bounds active and per-stage references
+    (the linear cost's condensed form), over a closed loop (DAQP warm-started from its last working set)."""
+    A, B, Q, R, x_eq, u_eq, bounds, x, H = constrained_case(H=10)
+    t = np.arange(H + 1)
+    x_ref = x_eq + np.outer(0.2 * np.sin(0.4 * t), [1, 0.5, 0, -1])
+    u_ref = u_eq + np.outer(0.1 * np.cos(0.3 * t[:-1]), [1, -1])
+    args = dict(dt=0.2, horizon=H, x_eq=x_eq, u_eq=u_eq, **bounds)
+    dense = LinearMPC(A, B, Q, R, **args)
+    sparse = LinearMPC(A, B, Q, R, **args, solver="osqp", eps_abs=1e-9, eps_rel=1e-9, polish=True, max_iter=200_000)
+    assert dense.solver == "daqp" and dense._relaxed is None  # the default builds no OSQP problem
+    saturated = constrained = 0
+    for k in range(8):
+        refs = (x_ref, u_ref) if k % 2 else (None, None)  # references on and off: the linear cost changes
+        a, b = dense.step(x, *refs), sparse.step(x, *refs)
+        assert a.success and b.success and a.status == "solved" and a.message == ""
+        # 1e-6: the agreement asked for; OSQP at 1e-9 with polishing lands within ~1e-9 here
+        np.testing.assert_allclose(a.predicted_u, b.predicted_u, rtol=0, atol=1e-6)
+        np.testing.assert_allclose(a.predicted_x, b.predicted_x, rtol=0, atol=1e-6)
+        assert a.cost == pytest.approx(b.cost, rel=1e-7)
+        saturated += bool(np.any(np.isclose(a.predicted_u, bounds["u_max"], atol=1e-9) |
+                                 np.isclose(a.predicted_u, bounds["u_min"], atol=1e-9)))
+        constrained += a.state_constrained
+        x = x_eq + dense.Ad @ (x - x_eq) + dense.Bd @ (a.u - u_eq)
+    assert saturated >= 2 and constrained >= 1  # both kinds of bound shaped some of these optima
+    assert dense.history[-1].iterations < dense.history[0].iterations  # the working set carried over
+
+
+def test_daqp_failure_is_a_step_with_status_and_message():
+    """Infeasible state bound (scalar ẋ = x + u, |u| <= 1, x >= 0 from x = -2): DAQP's exit flag -1 is a
+    failed step naming the solver, not an exception; the next feasible step is solved from a fresh model."""
+    mpc = LinearMPC([[1.0]], [[1.0]], [[1.0]], [[1.0]], dt=0.1, horizon=5, x_eq=[0.0], u_eq=[0.0],
+                    u_min=-1.0, u_max=1.0, x_min=0.0)
+    bad = mpc.step([-2.0])
+    assert not bad.success and bad.status == "primal infeasible"
+    assert "DAQP exit flag -1" in bad.message and np.isnan(bad.cost)
+    good = mpc.step([0.5])
+    assert good.success and good.predicted_x[1:, 0].min() >= -1e-12
+    osqp = LinearMPC([[1.0]], [[1.0]], [[1.0]], [[1.0]], dt=0.1, horizon=5, x_eq=[0.0], u_eq=[0.0],
+                     u_min=-1.0, u_max=1.0, x_min=0.0, solver="osqp").step([-2.0])
+    assert not osqp.success and "OSQP" in osqp.message and "infeasible" in osqp.status
+
+
 # ---------------------------------------------------------------- warm start, vectors only
 class _PublicOnly:
     """Stands in for the `osqp.OSQP` object of a `_mpc_qp.QP` after setup: forwards the public per-solve
@@ -253,7 +298,7 @@ def test_warm_start_reuses_solver_and_updates_only_vectors():
     """Per step only OSQP's public update (vectors only), warm_start and solve are called."""
     A, B, Q, R, x_eq, u_eq, bounds, x, H = constrained_case(H=20)
     mpc = LinearMPC(A, B, Q, R, dt=0.2, horizon=H, x_eq=x_eq, u_eq=u_eq, **bounds, eps_abs=1e-5, eps_rel=1e-5,
-                    warm_start="previous")
+                    warm_start="previous", solver="osqp")  # OSQP-specific: its public per-step calls
     qps = [mpc._relaxed, mpc._full]  # the QP without and with the state-bound rows
     solvers = [qp.solver for qp in qps]
     calls = []
@@ -301,7 +346,8 @@ def test_shifted_warm_start_is_the_next_optimum_for_the_nominal_model(cross):
     Qc, Rc = np.eye(n), 0.1 * np.eye(m)
     Q, R, N = discretize_cost(A, B, Qc, Rc, dt) if cross else (Qc, Rc, None)
     x_eq, u_eq = np.zeros(n), np.zeros(m)
-    mpc = LinearMPC(A, B, Q, R, dt=dt, horizon=H, x_eq=x_eq, u_eq=u_eq, N=N, u_min=-0.5, u_max=0.5, **TIGHT)
+    mpc = LinearMPC(A, B, Q, R, dt=dt, horizon=H, x_eq=x_eq, u_eq=u_eq, N=N, u_min=-0.5, u_max=0.5, **TIGHT,
+                    solver="osqp")  # the shifted primal-dual start is OSQP's
     x = 0.5 * rng.standard_normal(n)  # saturates the first ~6 moves
     first = mpc.step(x)
     assert first.success and np.any(np.abs(first.predicted_u[0]) > 0.5 - 1e-9)  # saturated now
@@ -318,14 +364,14 @@ def test_osqp_settings_for_warm_started_steps():
     """The settings bench/mpc.py was measured with: termination checked every 4 iterations on the
     residuals only (no OSQP 1.x duality-gap test), adaptive rho only every 50 iterations, no polishing."""
     A, B, Q, R, x_eq, u_eq, bounds, x, H = constrained_case()
-    mpc = LinearMPC(A, B, Q, R, dt=0.2, horizon=H, x_eq=x_eq, u_eq=u_eq, **bounds)
+    mpc = LinearMPC(A, B, Q, R, dt=0.2, horizon=H, x_eq=x_eq, u_eq=u_eq, **bounds, solver="osqp")
     for qp in (mpc._relaxed, mpc._full):
         st = qp.solver.settings
         assert (st.check_termination, st.check_dualgap, st.warm_starting, st.polishing) == (4, 0, 1, 0)
         assert st.adaptive_rho and st.adaptive_rho_interval == 50
         assert (st.eps_abs, st.eps_rel) == (3e-5, 3e-5)
     inputs_only = LinearMPC(A, B, Q, R, dt=0.2, horizon=H, x_eq=x_eq, u_eq=u_eq, u_min=bounds["u_min"],
-                            u_max=bounds["u_max"], warm_start="previous")
+                            u_max=bounds["u_max"], warm_start="previous", solver="osqp")
     steps = [inputs_only.step(x) for _ in range(3)]  # the same QP again, started at its solution
     assert all(s.success for s in steps) and steps[0].iterations % 4 == 0
     assert steps[-1].iterations == 4  # stops at the first check
@@ -343,11 +389,11 @@ def test_inactive_state_bounds_skip_the_full_qp():
     np.testing.assert_allclose(a.predicted_u, b.predicted_u, atol=1e-9)
 
 
-def pendulum_run(warm_start: str, x0=(0.8, 0.0), steps=150):
+def pendulum_run(warm_start: str, x0=(0.8, 0.0), steps=150, solver="daqp"):
     """Inverted-pendulum-like plant ẋ1 = x2, ẋ2 = x1 + u with |u| <= 1, MPC in closed loop."""
     A, B = np.array([[0.0, 1.0], [1.0, 0.0]]), np.array([[0.0], [1.0]])
     mpc = LinearMPC(A, B, np.eye(2), 0.1 * np.eye(1), dt=0.1, horizon=25, x_eq=np.zeros(2), u_eq=np.zeros(1),
-                    u_min=-1.0, u_max=1.0, warm_start=warm_start)
+                    u_min=-1.0, u_max=1.0, warm_start=warm_start, solver=solver)
     x = np.array(x0)
     for k in range(steps):
         x = mpc.Ad @ x + mpc.Bd @ mpc(k * mpc.sample_time, x)
@@ -355,8 +401,8 @@ def pendulum_run(warm_start: str, x0=(0.8, 0.0), steps=150):
 
 
 def test_shifted_warm_start_saves_iterations_in_closed_loop():
-    shifted, _ = pendulum_run("shift")
-    previous, _ = pendulum_run("previous")
+    shifted, _ = pendulum_run("shift", solver="osqp")  # the primal-dual shift is OSQP's warm start
+    previous, _ = pendulum_run("previous", solver="osqp")
     total = lambda m: sum(s.iterations for s in m.history)
     assert total(shifted) < 0.8 * total(previous)
 
@@ -480,6 +526,7 @@ def make(**changes):
         (dict(polish="yes"), ParameterError, r"`polish` must be a bool"),
         (dict(reference=3), ParameterError, r"`reference` must be a callable"),
         (dict(warm_start="cold"), ParameterError, r"`warm_start` must be one of 'shift', 'previous'; got 'cold'"),
+        (dict(solver="qpoases"), ParameterError, r"`solver` must be one of 'daqp', 'osqp'; got 'qpoases'"),
     ],
 )
 def test_bad_arguments_raise(changes, error, match):

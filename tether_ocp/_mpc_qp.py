@@ -23,9 +23,9 @@ import scipy.linalg
 import scipy.sparse as sp
 
 from .errors import ControlDesignError, ParameterError
-from .validation import as_matrix, check_symmetric_psd
+from .validation import as_bool, as_float, as_int, as_matrix, check_symmetric_psd
 
-__all__ = ["QP", "QPData", "ShiftedStart", "osqp_settings", "terminal_weight", "build_qp"]
+__all__ = ["QP", "QPData", "ShiftedStart", "check_osqp_options", "osqp_settings", "terminal_weight", "build_qp"]
 
 # OSQP settings that differ from its defaults, besides the tolerances (bench/mpc.py measures them):
 # - check_termination: OSQP checks its termination criteria every this many ADMM iterations. Its
@@ -71,6 +71,30 @@ def osqp_settings(eps_abs: float, eps_rel: float, polish: bool, max_iter: int) -
     if "check_dualgap" in vars(osqp.OSQP().ext.OSQPSettings):  # OSQP >= 1.0 has it; be safe
         settings["check_dualgap"] = _CHECK_DUALGAP
     return settings
+
+
+def check_osqp_options(eps_abs: float, eps_rel: float, polish: bool, max_iter: int) -> dict:
+    """The OSQP settings of LinearMPC's validated tolerances, polishing flag and iteration limit.
+
+    Parameters
+    ----------
+    eps_abs, eps_rel : float
+        Absolute (state and input units) and relative (dimensionless) tolerances, >= 0, not both 0.
+    polish : bool
+        Polish the ADMM solution.
+    max_iter : int
+        Iteration limit per solve, >= 1 (also DAQP's).
+
+    Returns
+    -------
+    dict
+        From :func:`osqp_settings`.
+    """
+    eps_abs = as_float("eps_abs", eps_abs, nonnegative=True)
+    eps_rel = as_float("eps_rel", eps_rel, nonnegative=True)
+    if eps_abs == 0 and eps_rel == 0:
+        raise ParameterError("`eps_abs` and `eps_rel` must not both be 0.")
+    return osqp_settings(eps_abs, eps_rel, as_bool("polish", polish), as_int("max_iter", max_iter, minimum=1))
 
 
 class QP:

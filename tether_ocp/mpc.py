@@ -1,4 +1,4 @@
-"""Linear MPC with OSQP on the zero-order-hold discretization of a linear model.
+"""Linear MPC on the zero-order-hold discretization of a linear model, solved by DAQP (condensed) or OSQP (sparse).
 
 In: a continuous linear model ``ẋ = A x + B u`` about an operating point ``(x_eq, u_eq)``, stage
 weights, a sample time, a horizon and bounds on the *absolute* inputs and states. Out: a stateful
@@ -11,9 +11,9 @@ zero-order hold) and :func:`discretize_cost` (the exactly sampled quadratic cost
 that an MPC with ``Q, R, N = discretize_cost(...)`` minimizes the same integral cost as the
 continuous LQR for piecewise-constant inputs) live in :mod:`tether_ocp.discretize` and are
 re-exported here. The OSQP problems and the shifted warm start are in the private
-``tether_ocp._mpc_qp``.
+``tether_ocp._mpc_qp``, the condensed QP and its DAQP solve in ``tether_ocp._condensed_qp``.
 
-The QP is the sparse OSQP form with the deviations ``δx_0..δx_N, δu_0..δu_{N-1}`` as variables,
+The QP has the deviations ``δx_0..δx_N, δu_0..δu_{N-1}`` as variables,
 
     minimize    Σ_k (δx_k − r_k)ᵀQ(δx_k − r_k) + 2(δx_k − r_k)ᵀN(δu_k − s_k) + (δu_k − s_k)ᵀR(δu_k − s_k)
                 + (δx_N − r_N)ᵀP(δx_N − r_N)
@@ -21,15 +21,17 @@ The QP is the sparse OSQP form with the deviations ``δx_0..δx_N, δu_0..δu_{N
                 u_min ≤ u_eq + δu_k ≤ u_max   (k = 0..N−1),
                 x_min ≤ x_eq + δx_k ≤ x_max   (k = 1..N; the measured δx_0 is not constrained),
 
-built and factorized once in the constructor. A step changes only the vectors ``l, u`` (the
-initial state) and ``q`` (the references), and OSQP warm-starts from the previous solution
-advanced one stage. State bounds are handled lazily: the QP without their rows is solved first,
-and the QP with them (also set up once) only when that plan violates them (see
-:class:`LinearMPC`).
+built once in the constructor. With ``solver="daqp"`` (default) the states are eliminated
+(``δx = Φ δx_0 + Γ δU``: a dense QP in the N m inputs, the state bounds as inequality rows) and
+DAQP's dual active-set method solves it exactly, warm-started from the previous working set. With
+``solver="osqp"`` the sparse form is factorized once, a step changes only the vectors ``l, u, q``,
+and OSQP warm-starts from the previous solution advanced one stage (see :class:`LinearMPC`).
 
 References: C. F. Van Loan, "Computing integrals involving the matrix exponential", IEEE TAC 23(3),
-1978; B. Stellato et al., "OSQP: an operator splitting solver for quadratic programs", Math. Prog.
-Comp. 12, 2020 (the MPC example of the OSQP documentation uses the same sparse form).
+1978; D. Arnström, A. Bemporad, D. Axehill, "A dual active-set solver for embedded quadratic
+programming using recursive LDLᵀ updates", IEEE TAC 67(8), 2022 (DAQP); B. Stellato et al., "OSQP:
+an operator splitting solver for quadratic programs", Math. Prog. Comp. 12, 2020 (the MPC example
+of the OSQP documentation uses the same sparse form).
 """
 
 from __future__ import annotations
@@ -43,11 +45,12 @@ from typing import TYPE_CHECKING, Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._mpc_qp import ShiftedStart, build_qp, osqp_settings, terminal_weight
+from ._condensed_qp import CondensedQP, condense
+from ._mpc_qp import ShiftedStart, build_qp, check_osqp_options, terminal_weight
 from .discretize import discretize_cost, discretize_zoh, zoh
 from .errors import ParameterError, ShapeError
-from .validation import (as_bool, as_float, as_int, as_matrix, as_state_space, as_vector, check_bounds, check_choice,
-                         check_finite, check_symmetric_pd, check_symmetric_psd, readonly)
+from .validation import (as_float, as_int, as_matrix, as_state_space, as_vector, check_bounds, check_choice, check_finite,
+                         check_symmetric_pd, check_symmetric_psd, readonly)
 
 if TYPE_CHECKING:
     from .linearization import LinearSystem
@@ -70,15 +73,14 @@ class MPCStep:
         Absolute input to apply now. On success, the first move of the plan; otherwise the fallback
         (see :meth:`LinearMPC.step`).
     success : bool
-        True only when OSQP reports ``"solved"``.
+        True only when the solver reports ``"solved"`` (DAQP: exit flag 1, the optimum).
     status : str
-        OSQP's status string (``"solved"``, ``"primal infeasible"``, ``"maximum iterations reached"``,
-        ``"solved inaccurate"``, ...).
+        The solver's status (``"solved"``, ``"primal infeasible"``, ``"maximum iterations reached"``,
+        OSQP's ``"solved inaccurate"``, DAQP's ``"cycling"``, ...).
     iterations : int
-        ADMM iterations of this solve.
+        ADMM iterations (OSQP) or active-set changes (DAQP) of this solve.
     solve_time : float
-        Wall-clock time of the whole :meth:`LinearMPC.step` call (s): vector updates, OSQP solve and
-        unpacking.
+        Wall-clock time of the whole :meth:`LinearMPC.step` call (s): vector updates, solve and unpacking.
     predicted_x : ndarray, shape (horizon + 1, n)
         Absolute predicted states ``x_0..x_N`` (``x_0`` is the measured state); NaN if not success.
     predicted_u : ndarray, shape (horizon, m)
@@ -88,7 +90,10 @@ class MPCStep:
         NaN if not success.
     state_constrained : bool
         True when the QP with the state-bound rows had to be solved (the QP without them gave a
-        plan violating the state bounds, or failed); see :class:`LinearMPC` notes.
+        plan violating the state bounds, or failed; see :class:`LinearMPC` notes); with DAQP, when a
+        state-bound row is active at the optimum.
+    message : str
+        Empty on success; otherwise the solver, its status and iterations in a sentence.
     """
 
     u: np.ndarray
@@ -100,6 +105,7 @@ class MPCStep:
     predicted_u: np.ndarray
     cost: float
     state_constrained: bool = False
+    message: str = ""
 
 
 # ---------------------------------------------------------------- argument checks and design
@@ -113,17 +119,6 @@ def _check_weights(Q: ArrayLike, R: ArrayLike, N: ArrayLike | None, n: int, m: i
     return Q, R, Nx
 
 
-def _check_solver_options(eps_abs: float, eps_rel: float, polish: bool, max_iter: int) -> dict:
-    """The OSQP settings of the validated tolerances, polishing flag and iteration limit."""
-    eps_abs = as_float("eps_abs", eps_abs, nonnegative=True)
-    eps_rel = as_float("eps_rel", eps_rel, nonnegative=True)
-    if eps_abs == 0 and eps_rel == 0:
-        raise ParameterError("`eps_abs` and `eps_rel` must not both be 0.")
-    polish = as_bool("polish", polish)
-    max_iter = as_int("max_iter", max_iter, minimum=1)
-    return osqp_settings(eps_abs, eps_rel, polish, max_iter)
-
-
 def _reference_rows(name: str, value: ArrayLike, width: int, rows: int, eq: np.ndarray, k_range: str) -> np.ndarray:
     """A constant (width,) or per-stage (rows, width) absolute reference as deviations from `eq`."""
     a = np.asarray(value, dtype=float)
@@ -134,10 +129,10 @@ def _reference_rows(name: str, value: ArrayLike, width: int, rows: int, eq: np.n
 
 # ---------------------------------------------------------------- the controller
 class LinearMPC:
-    """Receding-horizon linear MPC on the ZOH discretization of ``ẋ = A x + B u``, solved by OSQP.
+    """Receding-horizon linear MPC on the ZOH discretization of ``ẋ = A x + B u``, solved by DAQP or OSQP.
 
     The objective is the plain sum of the module docstring, with no ½ (the LQR convention of
-    :func:`tether_ocp.lqr`; OSQP's ``½zᵀHz + qᵀz`` form holds half of it internally, and
+    :func:`tether_ocp.lqr`; the solvers' ``½zᵀHz + qᵀz`` form holds half of it internally, and
     :attr:`MPCStep.cost` reports the sum itself).
 
     Parameters
@@ -174,26 +169,32 @@ class LinearMPC:
     reference : callable, optional
         ``reference(t) -> (x_ref, u_ref)`` used by :meth:`__call__` (either may be None); see
         :meth:`step` for the accepted shapes. Default: regulate to ``(x_eq, u_eq)``.
+    solver : {"daqp", "osqp"}
+        ``"daqp"`` (default): the condensed QP (inputs only; the state bounds as rows) by DAQP's dual
+        active-set method, set up once, each step starting from the last working set; it stops only at
+        the optimum, so the first input is exact to round-off. ``"osqp"``: the sparse QP by OSQP (ADMM)
+        to `eps_abs`, `eps_rel`. On the one-segment tether model (12 states, 3 saturating inputs,
+        ``bench/mpc.py``, 5 scenarios, loaded machine) DAQP's first input is within 0.0001 % of the
+        bound range of the exact QP's where OSQP's is up to 67 % away (at every OSQP tolerance tried),
+        at 0.22x OSQP's median step time at horizons 20 and 50, 0.56x at 100. The condensed QP is dense
+        (``(N m)²`` Hessian): for long horizons of large models OSQP's sparse form may be faster.
     warm_start : {"shift", "previous"}
-        Initial iterate of each solve after a successful one: the last primal-dual solution
-        advanced one stage (the receding-horizon guess, default: drop stage 0, append the move
-        ``−K δx_N`` of the terminal cost's one-step optimum, clipped to the input bounds, its
-        successor state and the multipliers that make that last stage stationary; for the
-        nominal model and an unclipped last move this is the exact optimum of the next QP), or
-        the last solution as is (best when the same problem is solved again).
+        OSQP only (DAQP keeps its working set). Initial iterate of each solve after a successful one:
+        the last primal-dual solution advanced one stage (the receding-horizon guess, default: drop
+        stage 0, append the move ``−K δx_N`` of the terminal cost's one-step optimum, clipped to the
+        input bounds, its successor state and the multipliers that make that last stage stationary; for
+        the nominal model and an unclipped last move, the exact optimum of the next QP), or the last
+        solution as is (best when the same problem is solved again).
     eps_abs, eps_rel : float
-        OSQP absolute (in the units of the residuals: states, inputs) and relative (dimensionless)
-        termination tolerances of the unscaled residuals. The default 3e-5
-        is tighter than OSQP's 1e-3: on the one-segment tether model with saturating inputs,
-        1e-3 leaves the applied input up to ~5 % of its bound range away from the exact QP
-        solution (worst at a cold start; ~8 % with OSQP 1.x's duality-gap test off, as here),
-        3e-5 keeps it within 1 % for horizons 20 to 100 at a median of 8 warm-started
-        iterations (``bench/mpc.py``). ``eps_abs`` also bounds the state-bound violation
-        accepted from the QP without state rows.
+        OSQP only: absolute (units of the residuals: states, inputs) and relative (dimensionless)
+        termination tolerances of the unscaled residuals; the default is tighter than OSQP's 1e-3,
+        but on the tether bench no tolerance tried (1e-3, 1e-5, 3e-5 with polishing) keeps the first
+        input within 1 % at the step after a disturbance (see `solver`). ``eps_abs`` also bounds the
+        state-bound violation accepted from the QP without state rows.
     polish : bool
-        Let OSQP polish the ADMM solution (an extra active-set KKT solve; accurate, slower).
+        OSQP only: let OSQP polish the ADMM solution (an extra active-set KKT solve; accurate, slower).
     max_iter : int
-        OSQP iteration limit per step.
+        Iteration limit per step (OSQP: ADMM iterations; DAQP: active-set changes).
 
     Attributes
     ----------
@@ -210,25 +211,20 @@ class LinearMPC:
 
     Notes
     -----
-    The QP (see the module docstring) is assembled and factorized once; a step updates only the
-    vectors ``q, l, u`` and OSQP warm-starts from the previous primal-dual solution (shifted, see
-    `warm_start`). OSQP itself may still refactorize inside a solve when its adaptive step size
-    ``rho`` changes (at most every 50 iterations, so not in a typical warm-started step). It
-    checks termination every 4 iterations (its default, 25, would be the floor of every
-    warm-started solve) on the primal and dual residuals only (``check_dualgap`` off); see the
-    settings comment in ``tether_ocp._mpc_qp``.
+    With ``solver="daqp"`` the condensed QP is built and factorized by DAQP once; a step updates only
+    its linear cost and the state-bound rows' bounds, and DAQP starts from the last working set.
 
-    State bounds are handled lazily. Two OSQP problems are set up: the QP without the state-bound
-    rows and the QP with them. Each step solves the first; if its plan satisfies the state bounds
-    (to ``eps_abs``) it is also the solution of the full QP (a convex problem whose relaxation's
-    optimum is feasible), otherwise the full QP is solved, warm-started from the relaxed solution.
-    The reason is speed: on the one-segment tether model, the inactive rows ``ε_k ≥ 0`` (the
-    stretch is ~1.7 km from zero) made ADMM hit its 4000-iteration limit on a fifth of the steps of
-    a saturating run that needs 10-15 iterations per step without them. When a state bound is
-    active, the full QP is needed and is much slower (hundreds of iterations; see the bench).
+    With ``solver="osqp"`` the sparse QP is factorized once; a step updates only the vectors ``q, l, u``
+    and OSQP warm-starts from the previous primal-dual solution (shifted, see `warm_start`); it may
+    refactorize when its adaptive ``rho`` changes (at most every 50 iterations) and checks termination
+    every 4 iterations on the residuals only (see the settings comment in ``tether_ocp._mpc_qp``).
+    State bounds are handled lazily: the QP without the state-bound rows is solved first; if its plan
+    satisfies them (to ``eps_abs``) it is also the full QP's optimum, otherwise the QP with them (also
+    set up once) is solved, warm-started from the relaxed solution. On the tether model the inactive
+    rows ``ε_k ≥ 0`` (~1.7 km from zero) made ADMM hit its iteration limit on a fifth of the steps.
 
-    A step that OSQP does not report as ``"solved"`` does not raise: :meth:`step` returns
-    ``success=False`` with OSQP's status, NaN plans, and the fallback input ``u``: the move of the
+    A step that the solver does not report as ``"solved"`` does not raise: :meth:`step` returns
+    ``success=False`` with its status and message, NaN plans, and the fallback input ``u``: the move of the
     last successful plan for the current sample (the plan shifted by the number of samples since
     it was computed), or, when there is none left, ``u_eq`` clipped to the input bounds.
 
@@ -258,6 +254,7 @@ class LinearMPC:
         N: ArrayLike | None = None,
         terminal: Literal["riccati"] | ArrayLike = "riccati",
         reference: Reference | None = None,
+        solver: Literal["daqp", "osqp"] = "daqp",
         warm_start: Literal["shift", "previous"] = "shift",
         eps_abs: float = 3e-5,
         eps_rel: float = 3e-5,
@@ -275,8 +272,9 @@ class LinearMPC:
         x_lo, x_hi = check_bounds("x_min", x_min, "x_max", x_max, n, inside=("x_eq", x_eq))
         if reference is not None and not callable(reference):
             raise ParameterError(f"`reference` must be a callable t -> (x_ref, u_ref) or None; got {type(reference).__name__}.")
+        self.solver = check_choice("solver", solver, ("daqp", "osqp"))
         self.warm_start = check_choice("warm_start", warm_start, ("shift", "previous"))
-        settings = _check_solver_options(eps_abs, eps_rel, polish, max_iter)
+        settings = check_osqp_options(eps_abs, eps_rel, polish, max_iter)
         Ad, Bd = zoh(A, B, dt)
         P = terminal_weight(terminal, Ad, Bd, Q, R, Nx)
 
@@ -293,11 +291,17 @@ class LinearMPC:
 
         # the sparse QP, z = [δx_0..δx_N, δu_0..δu_{N-1}], objective ½ zᵀH z + qᵀz = J/2 + const
         self._nx, self._nu = (horizon + 1) * n, horizon * m
-        qp = build_qp(Ad, Bd, Q, R, Nx, P, horizon, x_eq, u_eq, (u_lo, u_hi), (x_lo, x_hi), cross=N is not None,
-                      settings=settings)
-        self._relaxed, self._full, self._q_zero = qp.relaxed, qp.full, qp.q_zero
-        self._bounded, self._bounded_lo, self._bounded_hi = qp.bounded, qp.bounded_lo, qp.bounded_hi
-        self._shifted = ShiftedStart(Ad, Bd, R, Nx, P, horizon, (u_lo - u_eq, u_hi - u_eq), qp.input_index, qp.q_zero)
+        self._relaxed = self._full = self._dense = None
+        if self.solver == "daqp":  # the condensed QP (tether_ocp._condensed_qp)
+            cond = condense(Ad, Bd, Q, R, Nx, P, horizon, x_eq, u_eq, (u_lo, u_hi), (x_lo, x_hi))
+            self._dense = CondensedQP(cond, settings["max_iter"])
+            self._q_zero = self._dense.q_zero
+        else:
+            qp = build_qp(Ad, Bd, Q, R, Nx, P, horizon, x_eq, u_eq, (u_lo, u_hi), (x_lo, x_hi), cross=N is not None,
+                          settings=settings)
+            self._relaxed, self._full, self._q_zero = qp.relaxed, qp.full, qp.q_zero
+            self._bounded, self._bounded_lo, self._bounded_hi = qp.bounded, qp.bounded_lo, qp.bounded_hi
+            self._shifted = ShiftedStart(Ad, Bd, R, Nx, P, horizon, (u_lo - u_eq, u_hi - u_eq), qp.input_index, qp.q_zero)
         self.reset()
 
     @classmethod
@@ -320,7 +324,7 @@ class LinearMPC:
             Number of moves ``N`` >= 1.
         **options
             Any other keyword argument of :class:`LinearMPC` (``u_min, u_max, x_min, x_max, N,
-            terminal, reference, warm_start, eps_abs, eps_rel, polish, max_iter``); not ``x_eq``
+            terminal, reference, solver, warm_start, eps_abs, eps_rel, polish, max_iter``); not ``x_eq``
             or ``u_eq``, which come from `lin`.
 
         Returns
@@ -344,9 +348,8 @@ class LinearMPC:
         self._plan_u: np.ndarray | None = None  # absolute inputs of the last successful plan
         self._plan_age = 0
         self._full_was_used = False
-        for qp in (self._relaxed, self._full):
-            if qp is not None:
-                qp.cold_start()
+        for qp in filter(None, (self._relaxed, self._full, self._dense)):
+            qp.cold_start()
 
     @property
     def history(self) -> tuple[MPCStep, ...]:
@@ -392,7 +395,7 @@ class LinearMPC:
         Returns
         -------
         MPCStep
-            Also appended to :attr:`history`. If OSQP does not report ``"solved"`` (infeasible,
+            Also appended to :attr:`history`. If the solver does not report ``"solved"`` (infeasible,
             iteration limit, inaccurate), ``success`` is False, the plans are NaN, and ``u`` is the
             fallback described in the class notes; nothing is raised.
 
@@ -411,7 +414,8 @@ class LinearMPC:
         else:
             dx0 = as_vector("x", x, n, broadcast=True) - self.x_eq
         q, c = self._q_vector(x_ref, u_ref)
-        x_opt, info, ok, iterations, state_constrained = self._solve(dx0, q)
+        solve = self._solve if self._dense is None else self._dense.solve
+        x_opt, info, ok, iterations, state_constrained = solve(dx0, q)
         if ok:
             pred_x = x_opt[: self._nx].reshape(N + 1, n) + self.x_eq
             pred_u = x_opt[self._nx :].reshape(N, m) + self.u_eq
@@ -425,10 +429,11 @@ class LinearMPC:
             pred_u = np.full((N, m), np.nan)
             cost = math.nan
             u = self._fallback()
+        message = "" if ok else getattr(info, "message", f"OSQP status {info.status!r} after {iterations} iterations.")
         out = MPCStep(
             u=u, success=ok, status=str(info.status), iterations=iterations,
             solve_time=time.perf_counter() - t0, predicted_x=pred_x, predicted_u=pred_u, cost=cost,
-            state_constrained=state_constrained,
+            state_constrained=state_constrained, message=message,
         )
         self._history.append(out)
         self._times.append(math.nan)

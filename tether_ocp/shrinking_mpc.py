@@ -33,10 +33,11 @@ if TYPE_CHECKING:
 
 __all__ = ["ShrinkingHorizonMPC", "TIGHT_ACCURACY"]
 
-#: OSQP settings for terminal-index MPC. A terminal weight S_f of the 1/(0.01 deg)^2 kind makes
-#: these QPs badly scaled: at LinearMPC's default eps 3e-5 the first moves are inaccurate enough
-#: that even on the nominal linear plant the closed loop ends at half the target angle (the
-#: constraint-ablation study); tight tolerances with polishing follow the plan.
+#: OSQP settings for terminal-index MPC, used when ``solver="osqp"`` is passed (the default solver,
+#: DAQP on the condensed QP, is exact and ignores them). A terminal weight S_f of the 1/(0.01 deg)^2
+#: kind makes these QPs badly scaled: at LinearMPC's OSQP default eps 3e-5 the first moves are
+#: inaccurate enough that even on the nominal linear plant the closed loop ends at half the target
+#: angle (the constraint-ablation study); tight tolerances with polishing follow the plan.
 TIGHT_ACCURACY = dict(eps_abs=1e-9, eps_rel=1e-9, polish=True, max_iter=200_000)
 
 
@@ -89,8 +90,9 @@ class ShrinkingHorizonMPC:
         Multiple of the identity added to `Q` before it is sampled (default 1e-9, in the units of
         `Q`), which keeps the sampled weights well defined for a singular `Q`.
     **accuracy
-        OSQP options of :class:`LinearMPC` (``eps_abs``, ``eps_rel``, ``polish``, ``max_iter``);
-        default :data:`TIGHT_ACCURACY`, each key overridable.
+        Solver options of :class:`LinearMPC`: ``solver`` ("daqp", the default, exact; or "osqp")
+        and OSQP's ``eps_abs``, ``eps_rel``, ``polish``, ``max_iter`` (default
+        :data:`TIGHT_ACCURACY`, each key overridable; with DAQP only ``max_iter`` applies).
 
     Attributes
     ----------
