@@ -478,7 +478,7 @@ def cost_and_miss_figure(cases):
     """Heat table: the flown cost over the LQ ideal law's, per maneuver and controller; failures hatched with the reason."""
     groups = list(dict.fromkeys(group_name(c) for c in cases))
     ctrls = list(dict.fromkeys(c["controller"] for c in cases))
-    ratio, notes = np.full((len(groups), len(ctrls)), np.nan), [["" for _ in ctrls] for _ in groups]
+    ratio, notes = np.full((len(groups), len(ctrls)), np.nan), [["not flown\n(beyond reach)" for _ in ctrls] for _ in groups]
     for i, g in enumerate(groups):
         ref = next((c for c in cases if group_name(c) == g and c["controller"] == "LQ ideal" and "metrics" in c), None)
         for c in (c for c in cases if group_name(c) == g):
