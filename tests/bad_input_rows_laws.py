@@ -104,6 +104,7 @@ ROWS = [
     Row("ocp.OCPOptions", "NaN substeps", lambda: OCPOptions(substeps=NAN), ParameterError, r"`spec.substeps` must be an integer"),
     Row("ocp.OCPOptions", "degree 0", lambda: OCPOptions(degree=0), ParameterError, r"`spec.degree` must be an integer in 1\.\.9"),
     Row("ocp.OCPOptions", "string integrator", lambda: OCPOptions(integrator="euler"), ParameterError, r"`spec.integrator` must be one of"),
+    Row("ocp.OCPOptions", "unknown derivatives", lambda: OCPOptions(derivatives="sx"), ParameterError, r"`spec.derivatives` must be one of"),
     Row("ocp.OCPOptions", "unknown Ipopt option", lambda: OCPOptions(ipopt_options={"no_such_option": 1}), ParameterError,
         r"`spec.ipopt_options`.*'no_such_option'.*No such IPOPT option"),
     Row("ocp.OCPOptions", "ill-typed Ipopt option", lambda: OCPOptions(ipopt_options={"max_iter": "many"}), ParameterError,
