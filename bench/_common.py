@@ -135,6 +135,19 @@ def ivp_baseline(method: str, rhs, jac, x0, T, grid, ref, x_eq, target: float, a
 
 
 # ---------------------------------------------------------------- independent references
+def baseline_rows(n: int, label: str, t_ours: float, e_ours: float, rhs, jac, x0, T, grid, ref, x_eq, atol_unit: np.ndarray,
+                  methods, cap: float) -> tuple[dict, str]:
+    """(row, printed line) of one scenario: our time and error, then each `solve_ivp` method tuned to our error."""
+    row = dict(n=n, label=label, t=t_ours, err=e_ours)
+    line = f"n={n:2d} {label:7s}: ours {fmt_time(t_ours)} (err {e_ours:.1e})"
+    for meth in methods:
+        b = ivp_baseline(meth, rhs, jac, x0, T, grid, ref, x_eq, e_ours, atol_unit, cap)
+        row[meth] = b
+        line += (f" | {meth} {fmt_time(b['time'])} (rtol {b['rtol']:.0e}, err {b['err']:.1e}, {b['nfev']} f) "
+                 f"{b['time'] / t_ours:5.1f}x{'' if b['met'] else ' (did not reach our error: lower bound)'}")
+    return row, line
+
+
 def bdf_reference(xdot, x, x0, grid, abstol: np.ndarray, rtol: float = 1e-13) -> np.ndarray:
     """(n_t, nx) reference states: CVODES BDF with Newton iteration (not the package's Adams), rtol 1e-13,
     per-state absolute tolerances `abstol` (give them 100x tighter than the timed run's), built here from the

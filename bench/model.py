@@ -27,7 +27,7 @@ import time
 import numpy as np
 
 from _common import (bdf_reference, casadi_rhs_and_jacobian, dop853_reference, error_relative_to_excursion, fmt_time,
-                     initial_states, ivp_baseline, load_line, median_time, median_worst)
+                     initial_states, baseline_rows, load_line, median_time, median_worst)
 from tether_ocp import build_model, find_equilibrium, paper_1994, simulate
 from tether_ocp.simulation import default_abstol
 
@@ -74,13 +74,7 @@ def scenario(m, eq, label, x0, check_reference: bool) -> dict:
     t_ours = median_time(lambda: simulate(m, x0, T, t_eval=grid, **kw), repeat=3, min_time=0.0)
     e_ours = error_relative_to_excursion(ours.x, ref, eq.x)
     rhs, jac = casadi_rhs_and_jacobian(xdot_u0, m.x_sym)
-    row = dict(n=m.n_segments, label=label, t=t_ours, err=e_ours)
-    line = f"n={m.n_segments:2d} {label:7s}: ours {fmt_time(t_ours)} (err {e_ours:.1e})"
-    for meth in BASELINES:
-        b = ivp_baseline(meth, rhs, jac, x0, T, grid, ref, eq.x, e_ours, default_abstol(m), CAP)
-        row[meth] = b
-        line += (f" | {meth} {fmt_time(b['time'])} (rtol {b['rtol']:.0e}, err {b['err']:.1e}, {b['nfev']} f) "
-                 f"{b['time'] / t_ours:5.1f}x{'' if b['met'] else ' (did not reach our error: lower bound)'}")
+    row, line = baseline_rows(m.n_segments, label, t_ours, e_ours, rhs, jac, x0, T, grid, ref, eq.x, default_abstol(m), BASELINES, CAP)
     print(line, flush=True)
     return row
 
