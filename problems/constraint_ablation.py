@@ -226,8 +226,7 @@ def verdict(rec: dict, solver: dict, traj) -> tuple[bool, str]:
     if rec["claims"]["angle_of_attack"] and m["max_aero_angle_deg"] > np.degrees(AOA_LIMIT + CLAIM_TOL["aoa_rad"]):
         why.append(f"|alpha| or |beta| reached {m['max_aero_angle_deg']:.1f} deg (bound {np.degrees(AOA_LIMIT):.0f} deg)")
     if rec.get("predicted_cost") is not None:
-        ratio = rec["cost"] / rec["predicted_cost"]
-        rec["cost_over_predicted"] = ratio
+        ratio = rec["cost_over_predicted"] = rec["cost"] / rec["predicted_cost"]
         if abs(ratio - 1) > COST_SHARE:
             why.append(f"flown cost {rec['cost']:.4g} is {ratio:.2f} x the predicted {rec['predicted_cost']:.4g}")
     return (not why), ("; ".join(why) if why else "met: on target, within its claims")
@@ -295,34 +294,35 @@ def defect_summary(s: Setup, spec, res) -> dict:
     """The worst one-interval defects of the plan, as shares of each state's excursion: attitude, rates, tether."""
     d = interval_defects(s.model, spec, res)
     names = s.model.state_names
-    att = [n for n in names if n in ("Phi", "Theta", "Psi")]
-    rates = [n for n in names if n in ("p", "q", "r")]
+    att, rates = ([n for n in names if n in group] for group in (("Phi", "Theta", "Psi"), ("p", "q", "r")))
     tether = [n for n in names if n not in att + rates]
     return {group: float(max(d[n] for n in members)) for group, members in (("attitude", att), ("body_rates", rates), ("tether", tether))}
 
 
 def fly_mpc(s: Setup, case: Case, lim: bool, slack: bool, aoa: bool):
     """The pre-stabilised shrinking-horizon MPC, inner loop every `mpc_dt` s, correction re-planned every block."""
-    x_min = np.full(s.model.nx, -np.inf)
-    if slack:
-        x_min[s.model.idx_eps_all] = 0.0
     limits = s.limits if lim else ActuatorLimits.symmetric(np.full(s.model.nu, np.inf))
-    # inner gain: sampled LQR, Bryson on attitude and rates, the index's 1e-3 x Bryson on the tether (bench/mpc.py: 1e-3 x
-    # Bryson everywhere pitches fast_2deg at +-20 deg over within 110 s; Bryson everywhere misses maneuver_2 +-10 by 0.37 deg)
+    mpc = mpc_law(s, case, limits, slack)
+    traj = simulate(s.model, s.eq.x, s.t_f, mpc, dt_output=min(case.dt_output, s.t_f / 100), limits=limits)
+    steps, bad = mpc.steps, sum(not st.success for st in mpc.steps)
+    solver = {"success": bool(steps) and bad == 0, "status": ",".join(sorted({st.status for st in steps})),
+              "message": f"{bad} of {len(steps)} QPs not solved" if bad else "", "solve_time_s": float(sum(st.solve_time for st in steps)),
+              "median_step_s": float(np.median(mpc.cpu_times)) if mpc.cpu_times else None, "setup_time_s": mpc.setup_time,
+              "dt_s": case.mpc_dt, "block_s": mpc.block * case.mpc_dt, "active": sorted({n for st in steps for n in mpc.active(st)})}
+    return traj, solver
+
+
+def mpc_law(s: Setup, case, limits, slack: bool):
+    """The MPC (also flown by robustness). Inner gain: sampled LQR, Bryson on attitude and rates, 1e-3 x on the
+    tether (bench/mpc.py: 1e-3 x everywhere tumbles fast_2deg +-20 deg in 110 s; Bryson everywhere misses maneuver_2 +-10 by 0.37 deg)"""
+    x_min = np.full(s.model.nx, -np.inf)
+    x_min[s.model.idx_eps_all] = 0.0 if slack else -np.inf
     Q_inner = s.Q.copy()
     att = [s.model.state_names.index(n) for n in ("Phi", "Theta", "Psi", "p", "q", "r")]
     Q_inner[att, att] = s.Qb[att, att]
     block = max(1, int(round(s.t_f / case.mpc_dt / case.mpc_blocks)))
-    mpc = PrestabilisedMPC(s.lin, s.Q, s.R, case.mpc_terminal_scale * s.S_f, s.z_f, s.eq, s.t_f, case.mpc_dt, limits, x_min, block=block,
-                           inner_weights=(Q_inner, s.R))
-    traj = simulate(s.model, s.eq.x, s.t_f, mpc, dt_output=min(case.dt_output, s.t_f / 100), limits=limits)
-    steps = mpc.steps
-    bad = sum(not st.success for st in steps)
-    solver = {"success": bool(steps) and bad == 0, "status": ",".join(sorted({st.status for st in steps})),
-              "message": f"{bad} of {len(steps)} QPs not solved" if bad else "", "solve_time_s": float(sum(st.solve_time for st in steps)),
-              "median_step_s": float(np.median(mpc.cpu_times)) if mpc.cpu_times else None, "setup_time_s": mpc.setup_time,
-              "dt_s": case.mpc_dt, "block_s": block * case.mpc_dt, "active": sorted({n for st in steps for n in mpc.active(st)})}
-    return traj, solver
+    return PrestabilisedMPC(s.lin, s.Q, s.R, case.mpc_terminal_scale * s.S_f, s.z_f, s.eq, s.t_f, case.mpc_dt, limits, x_min,
+                            block=block, inner_weights=(Q_inner, s.R))
 
 
 def metrics(s: Setup, traj) -> dict:

@@ -47,7 +47,6 @@ from tether_ocp.ocp import solve_ocp  # noqa: E402
 from tether_ocp.paper_data import PAPER_IMPULSE  # noqa: E402
 from tether_ocp.params import paper_equilibrium_altitude_m  # noqa: E402
 from tether_ocp.perturbations import PAPER_STATION_KEEPING  # noqa: E402
-from tether_ocp.prestabilised_mpc import PrestabilisedMPC  # noqa: E402
 from tether_ocp.studies import Summary, SweepOptions, main  # noqa: E402
 from tether_ocp.sweep import failed_cases, run_cases  # noqa: E402
 
@@ -305,13 +304,7 @@ def fly_maneuver(case: Case, kind: str, slack: bool, v: dict) -> dict:
 
 def fly_mpc(s, case: Case, truth, x0):
     """The ablation's pre-stabilised MPC (limits and eps >= 0), predicting with the nominal model, flown on the truth."""
-    x_min = np.full(s.model.nx, -np.inf)
-    x_min[s.model.idx_eps_all] = 0.0
-    Q_inner = s.Q.copy()
-    att = [s.model.state_names.index(n) for n in ("Phi", "Theta", "Psi", "p", "q", "r")]
-    Q_inner[att, att] = s.Qb[att, att]
-    block = max(1, int(round(s.t_f / case.mpc_dt / case.mpc_blocks)))
-    mpc = PrestabilisedMPC(s.lin, s.Q, s.R, case.mpc_terminal_scale * s.S_f, s.z_f, s.eq, s.t_f, case.mpc_dt, s.limits, x_min, block=block, inner_weights=(Q_inner, s.R))
+    mpc = ablation.mpc_law(s, case, s.limits, slack=True)
     traj = simulate(truth, x0, s.t_f, mpc, dt_output=min(case.dt_output, s.t_f / 100), limits=s.limits)
     bad = sum(not st.success for st in mpc.steps)
     return traj, {"success": bool(mpc.steps) and bad == 0, "message": f"{bad} of {len(mpc.steps)} QPs not solved" if bad else ""}
