@@ -29,7 +29,7 @@ import numpy as np
 from tether_ocp import (ActuatorLimits, TimeVaryingFeedback, build_model, find_equilibrium, finite_horizon_lq, linearize,
                         lqr, paper_1994, simulate)
 from tether_ocp.metrics import constraint_metrics, quadratic_index
-from tether_ocp.ocp import AngleOfAttackBounds, ControlBounds, OCPOptions, OCPSpec, TetherSlack, interval_defects, solve_ocp
+from tether_ocp.ocp import AngleOfAttackBounds, ControlBounds, OCPOptions, OCPSpec, TetherSlack, interval_defects, refine_substeps, solve_ocp
 from tether_ocp.plotting import Curve, Panel, ratio_table, symbol, time_histories
 from tether_ocp.prestabilised_mpc import PrestabilisedMPC
 from tether_ocp.studies import Summary, SweepOptions, main
@@ -62,27 +62,25 @@ WORDS = {"maneuver_1": "maneuver 1 (+1 deg in 2000 s)", "maneuver_2": "maneuver 
          "aero_10deg": "aerodynamic, limits 10 deg", "aero_20deg": "aerodynamic, limits 20 deg",
          "thrust_20N": "reaction, limits 20 N / 1 N m", "thrust_200N": "reaction, limits 200 N / 1 N m"}
 AOA_LIMIT = float(np.radians(20.0))
-MISS_SHARE = 0.10  # the final miss allowed on each target state, as a share of its change
-COST_SHARE = 0.10  # the OCP's flown cost allowed off its predicted cost
+MISS_SHARE, COST_SHARE = 0.10, 0.10  # the final miss allowed on each target state (share of its change); the OCP's flown cost off its prediction
+DEFECT_MAX = {"attitude": 0.01, "body_rates": 0.01, "tether": 0.001}  # issue 12 item 1: an aero plan above these is refined
+DEFECT_GROUPS = {"attitude": ("Phi", "Theta", "Psi"), "body_rates": ("p", "q", "r"), "tether": ("phi_1", "theta_1", "eps_1", "v1_1", "v2_1", "v3_1")}
+DEFECT_LIMITS, MAX_SUBSTEPS = {n: DEFECT_MAX[g] for g, names in DEFECT_GROUPS.items() for n in names}, 8
 CLAIM_TOL = {"limits": 1e-9, "eps_m": 0.05, "aoa_rad": float(np.radians(0.5))}  # what "within" tolerates on the closed loop (eps: a 5 cm dip where the plan rides eps = 0 at its nodes)
 
 
 @dataclass(frozen=True)
 class Config:
-    maneuvers: tuple[str, ...] = tuple(MANEUVERS)
-    controls: tuple[str, ...] = tuple(CONTROLS)
-    controllers: tuple[str, ...] = tuple(CONTROLLERS)
+    maneuvers: tuple[str, ...] = tuple(MANEUVERS); controls: tuple[str, ...] = tuple(CONTROLS); controllers: tuple[str, ...] = tuple(CONTROLLERS)  # noqa: E702
     N: int = 100  # OCP intervals (piecewise-constant corrections)
-    ocp_integrator: str = "radau"
-    ocp_degree: int = 3  # Radau points per step
+    ocp_integrator: str = "radau"; ocp_degree: int = 3  # Radau, points per step  # noqa: E702
     ocp_substeps: int = 2  # Radau steps per interval (1 x 4 points leaves 2.2 % in the rates on maneuver 2 at +-20 deg)
     ocp_max_iter: int = 300
     mpc_dt: float = 2.0  # MPC inner-loop sample time, s (well below the 18 s pitch period)
     mpc_blocks: int = 30  # correction blocks per maneuver (the correction is held over t_f / 30)
-    # the MPC's terminal weight / the index's S_f: with 1 x its miss is 4-12 % above the saturated LQ law's (maneuver 1
-    # +-20 deg: 0.039 vs 0.037 deg), with 2 x about half of it at a 0.3-1.3 % higher flown cost (always on the index's S_f)
+    # the MPC's terminal weight / S_f: at 1 x its miss is 4-12 % above the saturated LQ law's, at 2 x half of it (cost +0.3-1.3 %)
     mpc_terminal_scale: float = 2.0
-    dt_output: float = 5.0
+    dt_output: float = 0.25  # the closed loop's samples: the cost's trapezoid (maneuver 2, OCP unconstrained: 355 at 5 s, 324 at 1 s, 319 at 0.25 s)
     reach_maneuver: str = "fast_2deg"  # the maneuver the reachability search scales (aero control sets only)
     reach_target: float = 2.0  # the reachability OCP's theta_1 target, x the maneuver's change (beyond reach)
     reachable_fraction: float = 0.9  # the largest feasible version flown: this share of the reachable change
@@ -95,7 +93,6 @@ QUICK = Config(maneuvers=("radial_reel_in",), controls=("thrust_200N",), control
 @dataclass(frozen=True)
 class Case:
     """One controller on one maneuver (scaled by `scale`) and control set, with the discretization it uses."""
-
     maneuver: str; control: str; controller: str; scale: float  # noqa: E702 (the case, one line per topic)
     N: int; ocp_integrator: str; ocp_degree: int; ocp_substeps: int; ocp_max_iter: int  # noqa: E702
     mpc_dt: float; mpc_blocks: int; dt_output: float; mpc_terminal_scale: float  # noqa: E702
@@ -104,7 +101,6 @@ class Case:
 @dataclass(frozen=True)
 class Reach:
     """The reachability search of one maneuver and control set (see :func:`reach_record`)."""
-
     maneuver: str; control: str; reach_target: float; reachable_fraction: float  # noqa: E702
     N: int; ocp_integrator: str; ocp_degree: int; ocp_substeps: int; ocp_max_iter: int  # noqa: E702
 
@@ -246,20 +242,19 @@ def ocp_constraints(s: Setup, lim: bool, slack: bool, aoa: bool) -> list:
 
 
 def fly_ocp(s: Setup, case: Case, lim: bool, slack: bool, aoa: bool):
-    """The OCP, flown on the nonlinear model by a time-varying LQR along its own trajectory."""
+    """The OCP (refined until its plan resolves the attitude), flown on the nonlinear model by a TVLQR along its plan."""
     cons = ocp_constraints(s, lim, slack, aoa)
     spec = ocp_spec(s, case, cons, warm=warm_start(s, case, bool(cons)))
-    retryable = s.model.control == "aero" and not aoa  # a failure is diagnosed after the retry, not twice
-    res, retry = solve_ocp(s.model, spec, diagnose=not retryable), None
-    if retryable and res.status == "Maximum_Iterations_Exceeded":
-        res, retry = solve_from_stall_safe(s, spec, res)
+    spec, res, retry = solve_plan(s, spec, retryable=s.model.control == "aero" and not aoa)
     solver = {"success": res.success, "status": res.status, "message": res.message, "solve_time_s": res.solve_time,
-              "iterations": res.iterations, "predicted_cost": res.cost if res.success else None, "activity": res.activity,
-              "active": [a["name"] for a in res.activity if a["n_active"] > 0], "retry": retry}
-    if not res.success:
-        return None, solver
-    solver["interval_defects"] = defect_summary(s, spec, res)
-    law, why = tracking_law(s, res, s.limits if lim else None)
+              "iterations": res.iterations, "predicted_cost": None, "retry": retry}
+    if res.success:  # aero: refined while its defects exceed DEFECT_MAX (thrust plans barely move the attitude)
+        spec, res, d, solver["refined"] = refine_substeps(s.model, spec, res, DEFECT_LIMITS if s.model.control == "aero" else {},
+                                                          max_substeps=MAX_SUBSTEPS)
+        solver.update(success=res.success, status=res.status, message=res.message, iterations=res.iterations, interval_defects=defect_summary(s, d),
+                      substeps=spec.options.substeps, solve_time_s=solver["solve_time_s"] + sum(r["solve_time_s"] for r in solver["refined"]))
+    solver.update(activity=res.activity, active=[a["name"] for a in res.activity if a["n_active"] > 0], predicted_cost=res.cost if res.success else None)
+    law, why = tracking_law(s, res, s.limits if lim else None) if res.success else (None, res.message)
     if law is None:
         solver.update(success=False, message=why)
         return None, solver
@@ -267,36 +262,50 @@ def fly_ocp(s: Setup, case: Case, lim: bool, slack: bool, aoa: bool):
     return simulate(s.model, s.eq.x, s.t_f, law, dt_output=min(case.dt_output, s.t_f / 100)), solver
 
 
-def solve_from_stall_safe(s: Setup, spec, first):
-    """(result, both solves' status): an aero OCP stopped at its iteration limit (its optimum heads for large alpha),
-    re-solved from the plan of the same OCP with the alpha-beta bound added, a feasible start (it only adds a constraint)."""
-    stall = solve_ocp(s.model, replace(spec, constraints=tuple(spec.constraints) + (AngleOfAttackBounds(AOA_LIMIT),)), diagnose=False)
-    info = {"first": {"status": first.status, "iterations": first.iterations, "solve_time_s": first.solve_time, "message": first.message},
-            "stall_safe": {"status": stall.status, "iterations": stall.iterations, "solve_time_s": stall.solve_time}}
-    if not stall.success:
-        return first, info
-    res = solve_ocp(s.model, replace(spec, warm_start=(stall.x, stall.u[: spec.N])))
-    info["from_stall_safe"] = {"status": res.status, "iterations": res.iterations, "solve_time_s": res.solve_time}
-    return res, info
+def solve_plan(s: Setup, spec, retryable: bool):
+    """(spec, result, retry info). An aero OCP without the alpha-beta bound stopped at its iteration limit (its optimum
+    heads for large alpha) is re-solved from the same OCP with the bound added, a feasible start; if that stops too and
+    eps >= 0 is asked, from the OCP without it (inactive at these optima: min eps ~1640 m). An aero solve still stopped
+    there with defects above DEFECT_MAX (its iterate exploits the coarse grid) is re-solved from it at twice the substeps."""
+    res = first = solve_ocp(s.model, spec, diagnose=not retryable)
+    brief = lambda r: {"status": r.status, "iterations": r.iterations, "solve_time_s": r.solve_time}  # noqa: E731
+    info = {"first": {**brief(first), "message": first.message}} if not first.success else None
+    if retryable and not first.success and first.status != "Maximum_Iterations_Exceeded":
+        res = solve_ocp(s.model, spec)  # with the infeasibility diagnosis the first solve skipped
+    elif retryable and not first.success:
+        stall = solve_ocp(s.model, replace(spec, constraints=tuple(spec.constraints) + (AngleOfAttackBounds(AOA_LIMIT),)), diagnose=False)
+        info["stall_safe"] = brief(stall)
+        if stall.success:
+            res = solve_ocp(s.model, replace(spec, warm_start=(stall.x, stall.u[: spec.N])))
+            info["from_stall_safe"] = brief(res)
+        if res.status == "Maximum_Iterations_Exceeded" and any(isinstance(c, TetherSlack) for c in spec.constraints):
+            rel = solve_ocp(s.model, replace(spec, constraints=tuple(c for c in spec.constraints if not isinstance(c, TetherSlack))), diagnose=False)
+            res = solve_ocp(s.model, replace(spec, warm_start=(rel.x, rel.u[: spec.N])))
+            info.update(relaxed_without_slack=brief(rel), from_relaxed=brief(res))
+    if res.status == "Maximum_Iterations_Exceeded" and s.model.control == "aero":
+        d = defect_summary(s, interval_defects(s.model, spec, res))
+        if any(d[k] > DEFECT_MAX[k] for k in d):
+            spec = replace(spec, options=replace(spec.options, substeps=2 * spec.options.substeps), warm_start=(res.x, res.u[: spec.N]))
+            res = solve_ocp(s.model, spec)
+            info["finer_after_max_iter"] = {**brief(res), "substeps": spec.options.substeps, "defects_before": d}
+    return spec, res, info
 
 
 def tracking_law(s: Setup, res, limits):
     """(TVLQR, '') or (None, why): a TVLQR (Bryson weights) along the plan at 1 s, the OCP's own law (inner gain and the
-    correction, linear between nodes) flown from x0: it differs from the nodes by the defects only. Robustness reuses it."""
+    correction, linear between nodes) flown from x0 (it differs from the nodes by the defects only); its reference is
+    integrated under that law, continuous, and u* is the law's output (held linearly, the reference jumped by 1 s of
+    that hold at every sample: flown cost 1.12x the replay's on maneuver 2). Robustness reuses it."""
     own = TimeVaryingFeedback(res.t, np.repeat(res.inner_gain[None], res.t.size, axis=0), res.correction, s.eq.x, s.eq.u, limits=limits)
     plan = simulate(s.model, s.eq.x, s.t_f, own, dt_output=1.0)
     if not plan.success:
         return None, f"the plan flown by its own law failed: {plan.message}"
-    return tvlqr(s.model, plan, s.Qb, s.R, limits=limits, u_hold="linear"), ""
+    return tvlqr(s.model, plan, s.Qb, s.R, limits=limits, u_hold="linear", plan_law=own), ""
 
 
-def defect_summary(s: Setup, spec, res) -> dict:
-    """The worst one-interval defects of the plan, as shares of each state's excursion: attitude, rates, tether."""
-    d = interval_defects(s.model, spec, res)
-    names = s.model.state_names
-    att, rates = ([n for n in names if n in group] for group in (("Phi", "Theta", "Psi"), ("p", "q", "r")))
-    tether = [n for n in names if n not in att + rates]
-    return {group: float(max(d[n] for n in members)) for group, members in (("attitude", att), ("body_rates", rates), ("tether", tether))}
+def defect_summary(s: Setup, d: dict) -> dict:
+    """The worst one-interval defects (`interval_defects`, shares of each state's excursion): attitude, rates, tether."""
+    return {g: float(max(d[n] for n in names)) for g, names in DEFECT_GROUPS.items()}
 
 
 def fly_mpc(s: Setup, case: Case, lim: bool, slack: bool, aoa: bool):
@@ -375,16 +384,11 @@ def reach_record(r: Reach) -> dict:
 
 def mpc_vs_lq(records: list[dict]) -> list[dict]:
     """Per aero maneuver: the MPC's largest final miss against the saturated LQ law's (item 4 of issue 12)."""
-    out = []
-    for r in records:
-        if r["controller"] != "MPC limits+slack" or r["control_kind"] != "aero" or "metrics" not in r:
-            continue
-        lq = next((q for q in records if q["controller"] == "LQ saturated" and (q["maneuver"], q["scale"], q["control"]) ==
-                   (r["maneuver"], r["scale"], r["control"]) and "metrics" in q), None)
-        if lq is not None:
-            out.append({"maneuver": r["maneuver"], "scale": r["scale"], "control": r["control"], "mpc_miss": case_miss(r),
-                        "lq_saturated_miss": case_miss(lq), "mpc_not_worse": case_miss(r) <= case_miss(lq) * (1 + 1e-6)})
-    return out
+    key = lambda q: (q["maneuver"], q["scale"], q["control"])  # noqa: E731
+    lqs = {key(q): q for q in records if q["controller"] == "LQ saturated" and "metrics" in q}
+    return [{"maneuver": r["maneuver"], "scale": r["scale"], "control": r["control"], "mpc_miss": case_miss(r), "lq_saturated_miss":
+             case_miss(lqs[key(r)]), "mpc_not_worse": case_miss(r) <= case_miss(lqs[key(r)]) * (1 + 1e-6)} for r in records
+            if r["controller"] == "MPC limits+slack" and r["control_kind"] == "aero" and "metrics" in r and key(r) in lqs]
 
 
 def case_miss(c) -> float:
@@ -396,12 +400,8 @@ def scale_tag(c) -> str:  # '' for the maneuver as specified, ' x0.72' for its s
     return "" if c["scale"] == 1.0 else " x%.2f" % c["scale"]
 
 
-def group_name(c) -> str:
-    return f"{c['maneuver']}{scale_tag(c)}, {c['control']}"
-
-
-def group_words(c) -> str:
-    return f"{WORDS[c['maneuver']]}{scale_tag(c).replace(' x', ', scaled by ')}, {WORDS[c['control']]}"
+def group_name(c, words: bool = False) -> str:  # a figure's group (maneuver, scale, control set), as names or words
+    return f"{WORDS[c['maneuver']]}{scale_tag(c).replace(' x', ', scaled by ')}, {WORDS[c['control']]}" if words else f"{c['maneuver']}{scale_tag(c)}, {c['control']}"
 
 
 def tables(summary: Summary) -> dict[str, str]:
@@ -470,7 +470,7 @@ def group_figure(g: str, members):
                             lines=((float(conv(lim)), "limit"), (float(-conv(lim)), "-limit"))))
     panels.append(Panel([Curve(np.array(f["t"]), np.array(f["tension"]), c["controller"], style.get(c["controller"], "-")) for c, f in show],
                         "tension [N]", "tether tension (zero = slack)", lines=((0.0, "slack"),)))
-    return time_histories(panels, f"Constraint ablation, {group_words(c0)}: key controllers on the nonlinear model", xlabel="time [s]",
+    return time_histories(panels, f"Constraint ablation, {group_name(c0, True)}: key controllers on the nonlinear model", xlabel="time [s]",
                           ncols=2, width=14)
 
 
@@ -491,7 +491,7 @@ def cost_and_miss_figure(cases):
                 notes[i][j] = "FAILED\n" + c["message"][:18]
             if "metrics" in c and not c["success"]:
                 ratio[i, j] = np.nan if not c["completed"] else ratio[i, j]
-    words = [group_words(next(c for c in cases if group_name(c) == g)) for g in groups]
+    words = [group_name(next(c for c in cases if group_name(c) == g), True) for g in groups]
     return ratio_table(words, ctrls, ratio, notes, "Constraint ablation: flown cost over the LQ ideal law's (color) and final miss; FAILED = goal not met",
                        "flown cost / LQ ideal cost [-]")
 

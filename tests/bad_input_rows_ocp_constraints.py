@@ -8,7 +8,7 @@ import numpy as np
 from bad_input_table import Row, n1
 from tether_ocp import ParameterError, ShapeError
 from tether_ocp.linearization import LinearSystem
-from tether_ocp.ocp import AngleOfAttackBounds, OCPOptions, OCPSpec, interval_defects, radau_iia, resolve_inner_gain, solve_ocp
+from tether_ocp.ocp import AngleOfAttackBounds, OCPOptions, OCPSpec, interval_defects, radau_iia, refine_substeps, resolve_inner_gain, solve_ocp
 
 NAN = float("nan")
 I2, I1 = np.eye(2), np.eye(1)
@@ -53,4 +53,12 @@ ROWS = [
     Row("interval_defects", "a loose tolerance", lambda: interval_defects(n1()[0], *_solved(), rtol=1e-3), ParameterError,
         r"`rtol` must be in \(0, 1e-6\]"),
     Row("interval_defects", "a LinearSystem", lambda: interval_defects(LIN, *_solved()), ParameterError, r"`model` must be a TetherModel"),
+    Row("refine_substeps", "a negative tolerance", lambda: refine_substeps(n1()[0], *_solved(), -0.01), ParameterError,
+        r"`max_defect` must be a positive share"),
+    Row("refine_substeps", "a tolerance for a state the model lacks", lambda: refine_substeps(n1()[0], *_solved(), {"x_9": 0.01}),
+        ParameterError, r"`max_defect` must be a positive share.*x_9"),
+    Row("refine_substeps", "max_substeps below the spec's", lambda: refine_substeps(n1()[0], *_solved(), 0.01, max_substeps=0),
+        ParameterError, r"`max_substeps` must be an int >= spec.options.substeps"),
+    Row("refine_substeps", "a result where the spec goes", lambda: refine_substeps(n1()[0], _solved()[1], _solved()[1], 0.01),
+        ParameterError, r"`spec` and `result` must be an OCPSpec and its OCPResult"),
 ]

@@ -58,4 +58,8 @@ ROWS = [
     Row("tvlqr", "unknown method", _call(method="euler"), ParameterError, "`method`"),
     Row("tvlqr", "non-positive max_step", _call(max_step=0.0), ParameterError, "`max_step` must be a positive"),
     Row("tvlqr", "rtol of 1", _call(rtol=1.0), ParameterError, r"`rtol` must be in \(0, 1\)"),
+    Row("tvlqr", "plan_law with the wrong gain shape", _call(plan_law=StateFeedback(np.zeros((3, 3)), np.zeros(3), np.zeros(3))),
+        ParameterError, r"`plan_law` must be a StateFeedback or TimeVaryingFeedback with a \(3, 12\) gain"),
+    Row("tvlqr", "plan_law with the linear reference", lambda: _call(plan_law=StateFeedback(np.zeros((3, 12)), n1()[1].x, n1()[1].u),
+                                                                     reference="linear")(), ParameterError, r"with reference='integrate'"),
 ]

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from tether_ocp import ParameterError, finite_horizon_lq, linearize, lqr
-from tether_ocp.ocp import (AngleOfAttackBounds, ControlBounds, OCPOptions, OCPSpec, TetherSlack, interval_defects, radau_iia,
+from tether_ocp.ocp import (AngleOfAttackBounds, ControlBounds, OCPOptions, OCPSpec, TetherSlack, interval_defects, radau_iia, refine_substeps,
                             resolve_inner_gain, solve_ocp)
 from tether_ocp.weights import TERMINAL_LIMITS, maneuver_weights, max_control_vector, max_state_vector
 
@@ -139,3 +139,23 @@ def test_lqr_inner_gain_is_the_bryson_lqr_of_the_linearization():
     fast = np.linalg.eigvals(lin.A - lin.B @ K)
     fast = fast[np.abs(fast) > 0.1]
     assert np.all(fast.real < -0.2) and np.all(np.abs(fast.imag) < 1e-9)
+
+
+def test_refine_substeps_doubles_until_the_defects_meet_the_tolerance():
+    # one 3-point Radau step per 40 s interval leaves 38 % of the pitch rate's excursion in one interval; doubling the
+    # substeps once, from the plan's own nodes, brings every state under 1 % (measured 0.6 %), and the loop stops there
+    m, eq, spec = _short(N=5, options=OCPOptions(integrator="radau", substeps=1, degree=3, control_hold="linear"))
+    r = solve_ocp(m, spec)
+    assert r.success, r.message
+    assert max(interval_defects(m, spec, r).values()) > 0.1
+    ref = refine_substeps(m, spec, r, 1e-2, max_substeps=8)
+    assert ref.result.success and ref.spec.options.substeps == 2 and [h["substeps"] for h in ref.history] == [2]
+    assert max(ref.defects.values()) <= 1e-2
+    assert ref.defects == interval_defects(m, ref.spec, ref.result)
+    # a tolerance per state name checks only those states; nothing to refine leaves the plan as it is
+    same = refine_substeps(m, spec, r, {"eps_1": 1.0})
+    assert same.result is r and same.history == []
+    with pytest.raises(ParameterError, match="max_defect"):
+        refine_substeps(m, spec, r, {"not_a_state": 0.01})
+    with pytest.raises(ParameterError, match="max_substeps"):
+        refine_substeps(m, spec, r, 0.01, max_substeps=0)

@@ -162,3 +162,28 @@ def test_the_numeric_and_symbolic_laws_agree():
         xk = plan.x[0] + 1e-3 * rng.standard_normal(linear.nx) * _excursion(plan)
         assert np.allclose(np.array(F(xk, tk)).ravel(), law.commanded(xk, tk), rtol=1e-10, atol=1e-14)
     assert np.allclose(law.commanded(plan.x[-1], 70.0), hold.commanded(plan.x[-1]))
+
+
+def test_a_plan_made_by_a_feedback_law_gives_a_continuous_reference_under_that_law():
+    """`plan_law`: a plan made by a time-varying law with a fast inner gain (u = u_eq - K (x - x_eq) + c(t), c linear
+    between 10 s nodes), sampled at 1 s. Integrated under its law, the reference meets every next sample (measured 5e-9
+    of the excursion) and the TVLQR from x0 flies the plan to 0.5 % (the linear hold of u* inside a second); from the
+    1 s input samples alone (linear hold) the reference jumps by 4.7 % at every sample and the flight is off as much."""
+    from tether_ocp import TimeVaryingFeedback
+    model, _, eq, _, Qb, R, S_f, K = linear_case()
+    t_n = np.linspace(0.0, 100.0, 11)
+    c = np.radians(2.0) * np.sin(0.3 * np.arange(11)[:, None] * np.array([1.0, 2.0, 3.0]))
+    own = TimeVaryingFeedback(t_n, np.repeat(K[None], 11, axis=0), c, eq.x, eq.u)
+    plan = simulate(model, eq.x, 100.0, own, dt_output=1.0)
+    exc = _excursion(plan)
+    jump, off = {}, {}
+    for name, kw in (("law", {"plan_law": own}), ("linear", {})):
+        law = tvlqr(model, plan, Qb, R, S_f, u_hold="linear", **kw)
+        assert law.success, law.message
+        tab = law._table  # each sub-interval's end against the next one's start: the reference's jump at a sample
+        jump[name] = float((np.abs(tab["Y1"][:-1] - tab["Y0"][1:]).max(axis=0) / exc).max())
+        flown = simulate(model, eq.x, 100.0, law, dt_output=1.0)
+        off[name] = float((np.abs(flown.x - plan.x).max(axis=0) / exc).max())
+    assert np.allclose(law.u_ref[:-1], plan.u[:-1], atol=1e-12)  # the linear-hold law's u* are the samples
+    assert jump["law"] < 1e-6 and jump["linear"] > 1e-2, jump
+    assert off["law"] < 1e-2 and off["law"] < 0.2 * off["linear"], off

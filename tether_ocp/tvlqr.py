@@ -244,7 +244,7 @@ def _locate(tab: dict, t: float, lo: int = 0, hi: int | None = None) -> tuple[in
 def tvlqr(model: TetherModel, plan: Trajectory, Q, R, S_f=None, *, limits: ActuatorLimits | None = None,
           after: StateFeedback | None = None, reference: Literal["integrate", "linear"] = "integrate",
           u_hold: Literal["zoh", "linear"] = "zoh", method: Literal["frozen", "ode"] = "frozen",
-          max_step: float = 1.0, rtol: float = 1e-9) -> TVLQRFeedback:
+          max_step: float = 1.0, rtol: float = 1e-9, plan_law: StateFeedback | TimeVaryingFeedback | None = None) -> TVLQRFeedback:
     """A time-varying LQR that flies `plan` on `model`: ``u = u*(t) − K(t) (x − x*(t))``.
 
     Linearizes `model` along the plan (exact CasADi Jacobians at the reference ``x*(t)`` and the
@@ -283,6 +283,12 @@ def tvlqr(model: TetherModel, plan: Trajectory, Q, R, S_f=None, *, limits: Actua
         Largest sub-interval (s) of the reference and of the stored Riccati solution.
     rtol : float
         Relative tolerance of the reference integration (CVODES) and of Radau (dimensionless).
+    plan_law : StateFeedback or TimeVaryingFeedback, optional
+        The closed-loop law that made the plan (e.g. an OCP's inner gain and correction): with
+        ``reference="integrate"`` each sample is integrated under it and ``u*`` on the sub-grid is its
+        applied output along ``x*``, so the reference is continuous (no jump at the samples) and
+        consistent with the law to the integration tolerance; `u_hold` then applies between
+        sub-grid points (``"linear"`` recommended).
 
     Returns
     -------
@@ -303,7 +309,11 @@ def tvlqr(model: TetherModel, plan: Trajectory, Q, R, S_f=None, *, limits: Actua
     max_step = as_float("max_step", max_step, positive=True, unit="s")
     if not 0 < as_float("rtol", rtol) < 1:
         raise ParameterError(f"`rtol` must be in (0, 1); got {rtol!r}.")
-    tab, ok, msg = _reference_table(model, plan, reference, u_hold, max_step, rtol)
+    if plan_law is not None and (not isinstance(plan_law, (StateFeedback, TimeVaryingFeedback)) or
+                                 plan_law.gain_shape != (model.nu, model.nx) or reference != "integrate"):
+        raise ParameterError(f"`plan_law` must be a StateFeedback or TimeVaryingFeedback with a ({model.nu}, {model.nx}) gain, "
+                             f"with reference='integrate'; got {type(plan_law).__name__} with reference={reference!r}.")
+    tab, ok, msg = _reference_table(model, plan, reference, u_hold, max_step, rtol, plan_law)
     if ok:
         S_knots, ok, msg = (_riccati_ode if method == "ode" else _riccati_frozen)(model, tab, Q, R, S_f, rtol)
     else:
@@ -344,13 +354,13 @@ def _validate(model, plan, Q, R, S_f, limits, after):
     return plan, Q, R, S_f
 
 
-def _reference_table(model, plan, reference, u_hold, max_step, rtol):
-    """The Hermite table of x* and the input on the sub-grid (gains filled in later)."""
+def _reference_table(model, plan, reference, u_hold, max_step, rtol, law=None):
+    """The Hermite table of x* and the input on the sub-grid (gains filled in later); under `law` if given."""
     t, X, U = np.asarray(plan.t, float), np.asarray(plan.x, float), np.asarray(plan.u, float)
     n_sub = [max(1, math.ceil((t[k + 1] - t[k]) / max_step - 1e-9)) for k in range(t.size - 1)]
     T0, H, Y0, Y1, U0, U1, interval = [], [], [], [], [], [], []
-    F = _IntervalFlow(model, rtol) if reference == "integrate" else None
-    ok, msg = True, f"reference by {reference}, input {u_hold}"
+    F = _IntervalFlow(model, rtol, law) if reference == "integrate" else None
+    ok, msg = True, f"reference by {reference}" + (" under the plan's law" if law is not None else f", input {u_hold}")
     for k, m in enumerate(n_sub):
         ua, ub = U[k], (U[k + 1] if u_hold == "linear" else U[k])
         s = np.linspace(0.0, 1.0, m + 1)
@@ -360,7 +370,7 @@ def _reference_table(model, plan, reference, u_hold, max_step, rtol):
                 xs = F(X[k], ua, ub, t[k], t[k + 1] - t[k], m)
             except RuntimeError as exc:
                 ok, msg = False, f"the reference integration failed on [{t[k]:g}, {t[k + 1]:g}] s: {str(exc)[:120]}"
-        us = np.outer(1 - s, ua) + np.outer(s, ub)
+        us = np.outer(1 - s, ua) + np.outer(s, ub) if law is None else np.array([law(tj, xj) for tj, xj in zip(t[k] + s * (t[k + 1] - t[k]), xs)])
         T0.append(t[k] + s[:-1] * (t[k + 1] - t[k]))
         H.append(np.diff(s) * (t[k + 1] - t[k]))
         Y0.append(xs[:-1]), Y1.append(xs[1:]), U0.append(us[:-1]), U1.append(us[1:])
@@ -378,10 +388,11 @@ def _reference_table(model, plan, reference, u_hold, max_step, rtol):
 
 
 class _IntervalFlow:
-    """CVODES over one plan interval in normalised time τ, input ``(1 − τ) u_a + τ u_b``; states at m + 1 points."""
+    """CVODES over one plan interval in normalised time τ, input ``(1 − τ) u_a + τ u_b`` (or the plan's law, applied);
+    states at m + 1 points."""
 
-    def __init__(self, model: TetherModel, rtol: float):
-        self.model, self.rtol, self.cache = model, rtol, {}
+    def __init__(self, model: TetherModel, rtol: float, law=None):
+        self.model, self.rtol, self.cache, self.law = model, rtol, {}, law
         self.scale = default_abstol(model) / 1e-12  # one scalar absolute tolerance for every unit, as simulate
 
     def __call__(self, x0, u_a, u_b, t0: float, h: float, m: int) -> np.ndarray:
@@ -393,6 +404,9 @@ class _IntervalFlow:
             md, nu = self.model, self.model.nu
             z, tau, p = ca.SX.sym("z", md.nx), ca.SX.sym("tau"), ca.SX.sym("p", 2 * nu + 2)
             u, h = (1 - tau) * p[:nu] + tau * p[nu:2 * nu], p[2 * nu + 1]
+            if self.law is not None:
+                u = self.law.symbolic(z * self.scale, p[2 * nu] + h * tau)
+                u = self.law.limits.clip_symbolic(u) if self.law.limits is not None else u
             ode = h * md.f_t(z * self.scale, u, p[2 * nu] + h * tau) / self.scale
             opts = {"abstol": 1e-12, "reltol": self.rtol, "max_num_steps": 500000, "show_eval_warnings": False}
             grid = list(np.linspace(0.0, 1.0, m + 1)[1:])

@@ -13,7 +13,7 @@ Modules: :mod:`~tether_ocp.ocp.spec` (the types), :mod:`~tether_ocp.ocp.constrai
 :mod:`~tether_ocp.ocp.integrators` (Gauss and Radau collocation, exponential collocation, RK4 on one interval),
 :mod:`~tether_ocp.ocp.inner` (the interval law: inner gain, linear hold), :mod:`~tether_ocp.ocp.transcription`
 (the NLP), :mod:`~tether_ocp.ocp.solve` (:func:`solve_ocp`, :func:`integrate_controls`) and
-:mod:`~tether_ocp.ocp.defects` (:func:`interval_defects`).
+:mod:`~tether_ocp.ocp.defects` (:func:`interval_defects`, :func:`refine_substeps`).
 
 Integrators (``OCPOptions.integrator``; the accuracy of each against the CVODES simulator is checked in
 the tests): ``"collocation"`` (default; lifted Gauss–Legendre, every derivative the solver needs is a
@@ -46,7 +46,7 @@ from ..discretize import phi_functions
 from .integrators import _interval, gauss_legendre, rk4_step  # noqa: F401 (_interval: the earlier private name)
 from .solve import _stage_guess, integrate_controls, solve_ocp  # noqa: F401
 from .constraints import AngleOfAttackBounds
-from .defects import interval_defects
+from .defects import Refinement, interval_defects, refine_substeps
 from .integrators import radau_iia
 from .solve import resolve_inner_gain
 from .spec import Constraint, ConstraintReport, ControlBounds, OCPOptions, OCPResult, OCPSpec, TensionBounds, TerminalTarget, TetherSlack
@@ -54,4 +54,4 @@ from .transcription import _variable_order  # noqa: F401
 
 __all__ = ["ControlBounds", "TetherSlack", "TensionBounds", "TerminalTarget", "Constraint", "OCPOptions", "OCPSpec", "OCPResult",
            "ConstraintReport", "solve_ocp", "integrate_controls", "gauss_legendre", "rk4_step", "phi_functions",
-           "AngleOfAttackBounds", "interval_defects", "radau_iia", "resolve_inner_gain"]
+           "AngleOfAttackBounds", "interval_defects", "radau_iia", "resolve_inner_gain", "refine_substeps", "Refinement"]

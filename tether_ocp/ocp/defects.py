@@ -9,10 +9,14 @@ with an inner gain the feedback u = u_eq − K (x − x_eq) + c_k, simulated as 
 correction interpolated between c_k and c_{k+1}, a :class:`~tether_ocp.feedback.TimeVaryingFeedback`
 on the interval), and compared with the
 plan's next node x_{k+1}. A defect of 1 % means the OCP's discretization moves that state by 1 % of its
-whole excursion more or less than the model does in one interval.
+whole excursion more or less than the model does in one interval. :func:`refine_substeps` re-solves a plan
+whose defects exceed a tolerance with twice the integrator's substeps, from its own nodes, until they do not.
 """
 
 from __future__ import annotations
+
+from dataclasses import replace
+from typing import NamedTuple
 
 import numpy as np
 
@@ -21,9 +25,10 @@ from ..feedback import StateFeedback, TimeVaryingFeedback
 from ..model import TetherModel
 from ..simulation import simulate
 from ..validation import as_float
+from .solve import solve_ocp
 from .spec import OCPResult, OCPSpec
 
-__all__ = ["interval_defects"]
+__all__ = ["interval_defects", "refine_substeps", "Refinement"]
 
 
 def interval_defects(model: TetherModel, spec: OCPSpec, result: OCPResult, *, rtol: float = 1e-10,
@@ -90,3 +95,65 @@ def _interval_law(result: OCPResult, k: int, h: float):
     if result.control_hold == "linear":
         return TimeVaryingFeedback(np.array([0.0, h]), np.stack([K, K]), c[k:k + 2], x_eq, u_eq)
     return StateFeedback(K, x_eq, u_eq + c[k])
+
+
+class Refinement(NamedTuple):
+    """What :func:`refine_substeps` ends with: the last spec solved, its result, its defects and each re-solve."""
+
+    spec: OCPSpec
+    result: OCPResult
+    defects: dict
+    history: list
+
+
+def refine_substeps(model: TetherModel, spec: OCPSpec, result: OCPResult, max_defect, *, max_substeps: int = 8,
+                    rtol: float = 1e-10) -> Refinement:
+    """Re-solve until the plan resolves what it commands: double the substeps while a defect exceeds its tolerance.
+
+    While ``result`` succeeded and some state's one-interval defect (:func:`interval_defects`, share of the
+    excursion) exceeds `max_defect`, `spec` is solved again with ``OCPOptions.substeps`` doubled, warm-started
+    from the plan's own nodes and controls, up to `max_substeps`. A re-solve that fails ends the loop with
+    that (failed) result.
+
+    Parameters
+    ----------
+    model : TetherModel
+        The nonlinear model (time-invariant), as for :func:`interval_defects`.
+    spec : OCPSpec
+        The problem `result` solves.
+    result : OCPResult
+        Its plan.
+    max_defect : float or dict of str -> float
+        The largest defect allowed (share of the excursion, dimensionless, positive): one for every state,
+        or per state name (states not named are not checked).
+    max_substeps : int
+        The most substeps per interval tried (at least ``spec.options.substeps``).
+    rtol : float
+        CVODES relative tolerance of the replays (dimensionless), in (0, 1e-6].
+
+    Returns
+    -------
+    Refinement
+        ``(spec, result, defects, history)``: the last spec solved, its result, its defects (those of the
+        last successful plan) and one dict per re-solve (substeps, the defects before it, status,
+        iterations, solve time in s).
+    """
+    if not isinstance(spec, OCPSpec) or not isinstance(result, OCPResult):
+        raise ParameterError(f"`spec` and `result` must be an OCPSpec and its OCPResult; got {type(spec).__name__} and "
+                             f"{type(result).__name__}.")
+    names = list(getattr(model, "state_names", ()))
+    limit = max_defect if isinstance(max_defect, dict) else {n: max_defect for n in names}
+    bad = {k: v for k, v in limit.items() if k not in names or not (isinstance(v, (int, float)) and v > 0)}
+    if bad:
+        raise ParameterError(f"`max_defect` must be a positive share, for the model's state names; got {bad!r}.")
+    if isinstance(max_substeps, bool) or not isinstance(max_substeps, int) or max_substeps < spec.options.substeps:
+        raise ParameterError(f"`max_substeps` must be an int >= spec.options.substeps ({spec.options.substeps}); got {max_substeps!r}.")
+    d = interval_defects(model, spec, result, rtol=rtol)
+    history = []
+    while result.success and any(d[k] > v for k, v in limit.items()) and 2 * spec.options.substeps <= max_substeps:
+        spec = replace(spec, options=replace(spec.options, substeps=2 * spec.options.substeps), warm_start=(result.x, result.u[: spec.N]))
+        result = solve_ocp(model, spec)
+        history.append({"substeps": spec.options.substeps, "defects_before": d, "status": result.status,
+                        "iterations": result.iterations, "solve_time_s": result.solve_time})
+        d = interval_defects(model, spec, result, rtol=rtol) if result.success else d
+    return Refinement(spec, result, d, history)
