@@ -91,10 +91,9 @@ UNCERTAINTIES = (
 class Config:
     seed: int = 20261217
     n_samples: int = 200  # per controller (the same samples for each)
-    # the OCP + TVLQR law flies the first `ocp_samples` of them: its closed loop steps CVODES through the TVLQR's 2000
-    # one-second pieces, 30-70 s a sample on the shared 2-core machine against 0.5-7 s for the other laws (the OCP itself
-    # is solved once per worker)
-    ocp_samples: int = 60
+    # the OCP + TVLQR law flies the first `ocp_samples` of them (all, by default: its closed loop, integrated by Adams,
+    # costs ~6 s a sample, 2.6x less than by BDF at the same cost to 6 digits; the OCP itself is solved once per worker)
+    ocp_samples: int = 200
     controllers: tuple[str, ...] = tuple(CONTROLLERS)
     uncertainties: tuple[Uncertainty, ...] = UNCERTAINTIES
     orbits: float = 2.0  # station keeping
@@ -281,7 +280,7 @@ def fly_maneuver(case: Case, kind: str, slack: bool, v: dict) -> dict:
         traj = simulate(truth, x0, s.t_f, law, dt_output=dt)
     elif kind == "ocp":
         law, solver = ocp_law(case.N, case.ocp_integrator, case.ocp_degree, case.ocp_substeps, case.ocp_max_iter)
-        traj = simulate(truth, x0, s.t_f, law, dt_output=dt) if law is not None else None
+        traj = simulate(truth, x0, s.t_f, law, dt_output=dt, method="adams") if law is not None else None  # not stiff: inner loop
     else:
         traj, solver = fly_mpc(s, case, truth, x0)
     if traj is None or not traj.success or not solver["success"]:
