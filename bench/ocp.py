@@ -16,8 +16,12 @@ attitude and rate defects <= 1 %, tether <= 0.1 %; solve <= 10 s with the defaul
 >= 3x faster than the Opti baseline. The Ipopt row uses ``derivatives="interval"`` (the Jacobian and Hessian assembled
 from each interval's own derivatives: seconds of build); ``--expand`` adds one solve with the default ``"expand"`` (the
 whole NLP expanded before differentiation: minutes of build) for the comparison of build times and iterates.
+The Ipopt rows (ours and Opti's) use ``--mu`` (default ``monotone``, the toolbox's; ``adaptive`` cut the KKT work on
+this problem tenfold, 20.6 to 2.2 s of CPU, mostly inertia corrections, in 70 iterations against 58, but took 136
+against 28 on ``--quick``) and ours evaluates its interval derivatives on ``--threads`` threads (default 2, the
+machine's cores; the same numbers as serially).
 Run: python bench/ocp.py [--quick] [--step S] [--solver ipopt|fatrop|all] [--substeps K] [--degree D] [--limit DEG] [--repeats R]
-[--expand]
+[--mu adaptive|monotone] [--threads T] [--expand]
 (--quick: a 200 s move at N = 10, Ipopt and Opti only, one solve each; under a minute.)
 """
 
@@ -61,7 +65,7 @@ def problem(t_f, angle_deg, N, limit_deg, options):
     return m, spec
 
 
-def opti_baseline(m, spec):
+def opti_baseline(m, spec, mu="monotone"):
     """The same discretization (inner law, linear hold, Radau, constraints, scaling, warm start) as a plain CasADi Opti
     direct collocation: one symbolic expression per collocation point, Opti's defaults, Ipopt with the same tolerance."""
     opts, N, h = spec.options, spec.N, spec.t_f / spec.N
@@ -117,7 +121,7 @@ def opti_baseline(m, spec):
     miss = X[:, N] - xe - za
     opti.minimize(J + 0.5 * ca.dot(miss, Sa @ miss))
     opti.solver("ipopt", {"print_time": False, "record_time": True}, {"print_level": 0, "sb": "yes", "tol": opts.tol, "max_iter": opts.max_iter,
-                                                 "mumps_pivtol": 1e-4})
+                                                 "mumps_pivtol": 1e-4, "mu_strategy": mu})
     t0 = time.perf_counter()
     build = t0 - t_build
     try:
@@ -177,6 +181,9 @@ def main() -> None:
     ap.add_argument("--limit", type=float, default=5.0, help="deflection limit, deg (default 5: binds)")
     ap.add_argument("--solver", default="all", choices=("ipopt", "fatrop", "all"))
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--mu", default="monotone", choices=("adaptive", "monotone"),
+                    help="Ipopt barrier update, for our Ipopt rows and Opti alike (default monotone, the toolbox default)")
+    ap.add_argument("--threads", type=int, default=2, help="threads of the interval derivatives (default 2: the machine's cores)")
     ap.add_argument("--expand", action="store_true",
                     help="also one Ipopt solve with derivatives='expand' (the default: minutes of build)")
     args = ap.parse_args()
@@ -194,14 +201,16 @@ def main() -> None:
     def options(solver, **kw):
         return OCPOptions(integrator="radau", substeps=args.substeps, degree=args.degree, control_hold="linear", solver=solver,
                           max_iter=300, **kw)
+    ipopt_kw = {"derivatives": "interval", "threads": args.threads, "ipopt_options": {"mu_strategy": args.mu}}
     for solver in solvers:
-        m, spec = problem(t_f, angle, N, args.limit, options(solver, **({"derivatives": "interval"} if solver == "ipopt" else {})))
-        res[solver] = _row(solver + (" (derivatives='interval')" if solver == "ipopt" else " (expanded NLP)"), _ocp_runs(m, spec, reps))
+        m, spec = problem(t_f, angle, N, args.limit, options(solver, **(ipopt_kw if solver == "ipopt" else {})))
+        res[solver] = _row(solver + (f" (derivatives='interval', {args.threads} threads, mu {args.mu})" if solver == "ipopt" else " (expanded NLP)"),
+                           _ocp_runs(m, spec, reps))
     if args.expand:
-        m, spec = problem(t_f, angle, N, args.limit, options("ipopt", derivatives="expand"))
+        m, spec = problem(t_f, angle, N, args.limit, options("ipopt", derivatives="expand", ipopt_options={"mu_strategy": args.mu}))
         res["expand"] = _row("ipopt (derivatives='expand', the default)", _ocp_runs(m, spec, 1))
     m, spec = problem(t_f, angle, N, args.limit, options("ipopt"))  # Opti reads the discretization only
-    res["opti"] = _row("Opti (Ipopt)", [opti_baseline(m, spec) for _ in range(reps)])
+    res["opti"] = _row(f"Opti (Ipopt, mu {args.mu})", [opti_baseline(m, spec, args.mu) for _ in range(reps)])
     if "ipopt" in res:
         for k in ("expand", "opti"):
             if k in res:

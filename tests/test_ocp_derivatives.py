@@ -83,6 +83,22 @@ def test_interval_derivatives_reach_the_expanded_nlps_optimum_in_the_same_iterat
     np.testing.assert_allclose(a.u, b.u, rtol=0, atol=1e-8 * np.max(np.abs(b.u)))
 
 
+def test_threaded_interval_derivatives_are_the_serial_ones():
+    # OCPOptions(threads=2): CasADi's thread map of the same blocks, the same numbers bit for bit, the same solve
+    m, spec = _spec(OCPOptions(integrator="radau", substeps=2, degree=2, control_hold="linear"), "lqr", N=4, t_f=80.0)
+    tr, nx = _transcription(m, spec)
+    serial, threaded = call_derivatives(tr), call_derivatives(tr, 2)
+    wv = _initial_guess(tr, spec, nx)[0]
+    lam = np.random.default_rng(2).standard_normal(tr.nlp["g"].numel())
+    assert np.array_equal(serial["jac_g"](wv, [])[1].sparse().toarray(), threaded["jac_g"](wv, [])[1].sparse().toarray())
+    assert np.array_equal(serial["hess_lag"](wv, [], 0.7, lam).sparse().toarray(), threaded["hess_lag"](wv, [], 0.7, lam).sparse().toarray())
+    runs = [solve_ocp(m, _spec(OCPOptions(integrator="radau", substeps=2, degree=2, control_hold="linear", derivatives="interval",
+                                          threads=t), "lqr", N=4, t_f=80.0)[1]) for t in (1, 2)]
+    assert runs[0].success and runs[0].iterations == runs[1].iterations and runs[0].cost == runs[1].cost
+    with pytest.raises(ParameterError, match="threads"):
+        OCPOptions(threads=0)
+
+
 def test_a_call_fed_by_another_calls_outputs_falls_back_to_the_expanded_nlp():
     # RK4 with the angle-of-attack bound: the bound's points are F's substep states, so the structure is absent
     m, spec = _spec(OCPOptions(integrator="rk4", substeps=2), None, N=2, t_f=40.0)

@@ -11,8 +11,9 @@ Steps. (1) The reference between the plan's samples: ``"integrate"`` (default) i
 from every sample ``x*_k`` under the plan's own control over ``[t_k, t_{k+1}]`` (CVODES, tight
 tolerances) and stores the states and their exact slopes ``f(x*, u*, t)`` on a sub-grid of at most
 `max_step` seconds; ``x*(t)`` is the cubic Hermite interpolant of that (error O(h⁴) inside each
-interval; at a sample the reference may jump by the plan's own defect). ``"linear"`` interpolates the
-plan's states linearly. (2) The exact CasADi Jacobians ``A(t) = ∂f/∂x``, ``B(t) = ∂f/∂u`` at
+interval; at a sample the reference may jump by the plan's own defect; with ``plan_law``, the closed-loop
+law that made the plan, each sample is integrated under that law and u* is its output: no jump). ``"linear"``
+interpolates the plan's states linearly. (2) The exact CasADi Jacobians ``A(t) = ∂f/∂x``, ``B(t) = ∂f/∂u`` at
 ``(x*(t), u*(t), t)`` (time-varying models included). (3) The Riccati differential equation
 ``−Ṡ = AᵀS + SA − S B R⁻¹ Bᵀ S + Q``, ``S(t_f) = S_f``, backward: ``"frozen"`` (default) steps
 the exact flow map of :func:`tether_ocp.finite_horizon_lq` (its kernel, Hamiltonian scattering form

@@ -76,7 +76,7 @@ def _blocks(fn_out, n: int, nb: int) -> ca.MX:
     return ca.diagcat(*ca.horzsplit(fn_out, nb)) if n > 1 else fn_out
 
 
-def _jacobian(w, held, g_o, calls) -> ca.MX | None:
+def _jacobian(w, held, g_o, calls, par=()) -> ca.MX | None:
     G_x, G_o = _constant(g_o, w, [w, held]), _constant(g_o, held, [w, held])
     if G_x is None or G_o is None:
         return None
@@ -85,12 +85,12 @@ def _jacobian(w, held, g_o, calls) -> ca.MX | None:
         syms = c.fn.sx_in()
         y = ca.vertcat(*[ca.vec(syms[i]) for i in c.diff])
         Jf = ca.Function(f"jac_{c.fn.name()}", syms, [ca.jacobian(ca.vertcat(*[ca.vec(o) for o in c.fn.call(syms)]), y)])
-        B = _blocks(Jf.map(c.n)(*c.ins), c.n, c.ny)
+        B = _blocks(Jf.map(c.n, *par)(*c.ins), c.n, c.ny)
         J = J + ca.mtimes(G_o[:, c.perm.tolist()], ca.mtimes(B, c.A))
     return J
 
 
-def _hessian(w, held, f_o, g_o, calls, lam_f, lam_g) -> ca.MX | None:
+def _hessian(w, held, f_o, g_o, calls, lam_f, lam_g, par=()) -> ca.MX | None:
     lag = lam_f * f_o + ca.dot(lam_g, g_o)
     mu = ca.gradient(lag, held)
     H = ca.hessian(lag, w)[0]
@@ -109,18 +109,20 @@ def _hessian(w, held, f_o, g_o, calls, lam_f, lam_g) -> ca.MX | None:
             s_ = c.fn.sparsity_out(j)
             mu_in.append(ca.reshape(mu_k[r:r + s_.numel(), :], s_.size1(), s_.size2() * c.n))
             r += s_.numel()
-        B = _blocks(Hf.map(c.n)(*c.ins, *mu_in), c.n, c.ny)
+        B = _blocks(Hf.map(c.n, *par)(*c.ins, *mu_in), c.n, c.ny)
         H = H + ca.mtimes(c.A.T, ca.mtimes(B, c.A))
     return H
 
 
-def call_derivatives(tr) -> dict:
+def call_derivatives(tr, threads: int = 1) -> dict:
     """nlpsol's ``jac_g`` and ``hess_lag`` options for the transcription `tr` (each omitted when not applicable).
 
     Parameters
     ----------
     tr : Transcription
         The NLP and its mapped calls (:mod:`tether_ocp.ocp.transcription`).
+    threads : int
+        Threads of the mapped derivative blocks (CasADi's "thread" map when > 1).
 
     Returns
     -------
@@ -135,10 +137,11 @@ def call_derivatives(tr) -> dict:
     w, held, f_o, g_o, calls = prep
     p, lam_f, lam_g = ca.MX.sym("p", 0, 1), ca.MX.sym("lam_f"), ca.MX.sym("lam_g", tr.nlp["g"].sparsity())
     out = {}
-    J = _jacobian(w, held, g_o, calls)
+    par = ("thread", int(threads)) if threads > 1 else ()
+    J = _jacobian(w, held, g_o, calls, par)
     if J is not None:
         out["jac_g"] = ca.Function("nlp_jac_g", [w, p], [tr.nlp["g"], J], ["x", "p"], ["g", "jac_g_x"])
-    H = _hessian(w, held, f_o, g_o, calls, lam_f, lam_g)
+    H = _hessian(w, held, f_o, g_o, calls, lam_f, lam_g, par)
     if H is not None:
         out["hess_lag"] = ca.Function("nlp_hess_l", [w, p, lam_f, lam_g], [ca.triu(H)], ["x", "p", "lam_f", "lam_g"], ["hess_gamma_x_x"])
     return out

@@ -99,7 +99,7 @@ def _derivative_options(tr: Transcription, opts) -> dict:
         return {"expand": True}
     if opts.derivatives == "graph":
         return {"expand": False}
-    custom = call_derivatives(tr)
+    custom = call_derivatives(tr, opts.threads)
     if opts.hessian != "exact":
         custom.pop("hess_lag", None)
     return {"expand": False, **custom} if custom else {"expand": True}

@@ -82,6 +82,9 @@ class OCPOptions:
         ill-conditioned cases: the ablation's maneuver 1 at +-10 deg took 300 iterations against 120) or "graph"
         (CasADi's AD of the MX graph: 2–4 times slower to evaluate). fatrop takes no derivative functions ("interval"
         expands for it); with ``jit`` CasADi's own are compiled.
+    threads : int
+        With ``derivatives="interval"``: the mapped interval derivatives are evaluated on this many threads
+        (CasADi's thread map; the same numbers as serially), >= 1. Other settings ignore it.
     """
 
     integrator: Literal["exponential", "collocation", "radau", "rk4"] = "collocation"
@@ -98,6 +101,7 @@ class OCPOptions:
     warm_start_replay: bool = False
     control_hold: Literal["zero", "linear"] = "zero"
     derivatives: Literal["expand", "interval", "graph"] = "expand"
+    threads: int = 1
 
     def __post_init__(self) -> None:
         if self.hessian == "gauss-newton":
@@ -108,7 +112,7 @@ class OCPOptions:
         check_choice("spec.stage_guess", self.stage_guess, ("auto", "interpolate", "solve"))
         check_choice("spec.control_hold", self.control_hold, ("zero", "linear"))
         check_choice("spec.derivatives", self.derivatives, ("expand", "interval", "graph"))
-        for name, lo, hi in (("substeps", 1, None), ("degree", 1, 9), ("max_iter", 0, None)):
+        for name, lo, hi in (("substeps", 1, None), ("degree", 1, 9), ("max_iter", 0, None), ("threads", 1, None)):
             object.__setattr__(self, name, as_int(f"spec.{name}", getattr(self, name), minimum=lo, maximum=hi))
         object.__setattr__(self, "tol", as_float("spec.tol", self.tol, positive=True))
         for name in ("jit", "warm_start_replay"):
