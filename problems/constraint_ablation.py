@@ -256,9 +256,8 @@ def fly_ocp(s: Setup, case: Case, lim: bool, slack: bool, aoa: bool):
     solver.update(activity=res.activity, active=[a["name"] for a in res.activity if a["n_active"] > 0], predicted_cost=res.cost if res.success else None)
     law, why = tracking_law(s, res, s.limits if lim else None) if res.success else (None, res.message)
     if law is None:
-        solver.update(success=False, message=why)
-        return None, solver
-    solver["tvlqr_build_s"] = law.build_time
+        return None, {**solver, "success": False, "message": why}
+    solver.update(tvlqr_build_s=law.build_time, **({"tvlqr_reference": why} if why else {}))
     return simulate(s.model, s.eq.x, s.t_f, law, dt_output=min(case.dt_output, s.t_f / 100)), solver
 
 
@@ -294,13 +293,14 @@ def solve_plan(s: Setup, spec, retryable: bool):
 def tracking_law(s: Setup, res, limits):
     """(TVLQR, '') or (None, why): a TVLQR (Bryson weights) along the plan at 1 s, the OCP's own law (inner gain and the
     correction, linear between nodes) flown from x0 (it differs from the nodes by the defects only); its reference is
-    integrated under that law, continuous, and u* is the law's output (held linearly, the reference jumped by 1 s of
-    that hold at every sample: flown cost 1.12x the replay's on maneuver 2). Robustness reuses it."""
+    integrated under that law, and u* is the law's output (held linearly, the reference jumped by 1 s of that hold at
+    every sample: flown cost 1.12x the replay's on maneuver 2). Where that replay, open loop in the tether states,
+    leaves the model's range, the reference is integrated from each OCP node instead. Robustness reuses it."""
     own = TimeVaryingFeedback(res.t, np.repeat(res.inner_gain[None], res.t.size, axis=0), res.correction, s.eq.x, s.eq.u, limits=limits)
     plan = simulate(s.model, s.eq.x, s.t_f, own, dt_output=1.0)
-    if not plan.success:
-        return None, f"the plan flown by its own law failed: {plan.message}"
-    return tvlqr(s.model, plan, s.Qb, s.R, limits=limits, u_hold="linear", plan_law=own), ""
+    law = tvlqr(s.model, plan if plan.success else res.trajectory, s.Qb, s.R, limits=limits, u_hold="linear", plan_law=own)
+    note = "" if plan.success else f"reference from the OCP's nodes (the replay from x0: {plan.message[:90]})"
+    return (law, note) if law.success else (None, f"the TVLQR along the plan failed: {law.message}")
 
 
 def defect_summary(s: Setup, d: dict) -> dict:
