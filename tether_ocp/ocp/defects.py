@@ -15,6 +15,7 @@ whose defects exceed a tolerance with twice the integrator's substeps, from its 
 
 from __future__ import annotations
 
+import numbers
 from dataclasses import replace
 from typing import NamedTuple
 
@@ -146,10 +147,10 @@ def refine_substeps(model: TetherModel, spec: OCPSpec, result: OCPResult, max_de
     bad = {k: v for k, v in limit.items() if k not in names or not (isinstance(v, (int, float)) and v > 0)}
     if bad:
         raise ParameterError(f"`max_defect` must be a positive share, for the model's state names; got {bad!r}.")
-    if isinstance(max_substeps, bool) or not isinstance(max_substeps, int) or max_substeps < spec.options.substeps:
+    if isinstance(max_substeps, bool) or not isinstance(max_substeps, numbers.Integral) or max_substeps < spec.options.substeps:
         raise ParameterError(f"`max_substeps` must be an int >= spec.options.substeps ({spec.options.substeps}); got {max_substeps!r}.")
     d = interval_defects(model, spec, result, rtol=rtol)
-    history = []
+    history, max_substeps = [], int(max_substeps)
     while result.success and any(d[k] > v for k, v in limit.items()) and 2 * spec.options.substeps <= max_substeps:
         spec = replace(spec, options=replace(spec.options, substeps=2 * spec.options.substeps), warm_start=(result.x, result.u[: spec.N]))
         result = solve_ocp(model, spec)
