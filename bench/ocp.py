@@ -13,9 +13,12 @@ split by oracle (nlp_f, nlp_g, nlp_grad_f, nlp_jac_g, nlp_hess_l, and the rest: 
 own work), the active constraints; then the one-interval defects of the plan (each interval replayed by CVODES from
 the plan's node under the plan's law, as a share of each state's excursion) and PASS/FAIL against the targets:
 attitude and rate defects <= 1 %, tether <= 0.1 %; solve <= 10 s with the default solver on the 2-core machine;
->= 3x faster than the Opti baseline. The Ipopt row uses ``derivatives="interval"`` (the Jacobian and Hessian assembled
-from each interval's own derivatives: seconds of build); ``--expand`` adds one solve with the default ``"expand"`` (the
-whole NLP expanded before differentiation: minutes of build) for the comparison of build times and iterates.
+>= 3x faster than the Opti baseline. The Ipopt row uses ``derivatives="interval"`` (the default: the Jacobian and Hessian
+assembled from each interval's own derivatives, seconds of build) and the toolbox's MUMPS settings (pivot tolerance 1e-4,
+AMD ordering); ``--expand`` adds one solve with ``"expand"`` (the whole NLP expanded before differentiation: 14 s of build
+on the 2-core machine, minutes on a loaded one) for the comparison of build times and iterates. The Opti baseline gets
+the same tolerance and pivot tolerance and MUMPS' own ordering (what a user of Opti gets); a second Opti row, reported,
+gets our AMD ordering too, so that the ratio's share from the ordering alone is on the page.
 The Ipopt rows (ours and Opti's) use ``--mu`` (default ``monotone``, the toolbox's; ``adaptive`` cut the KKT work on
 this problem tenfold, 20.6 to 2.2 s of CPU, mostly inertia corrections, in 70 iterations against 58, but took 136
 against 28 on ``--quick``) and ours evaluates its interval derivatives on ``--threads`` threads (default 2, the
@@ -65,7 +68,7 @@ def problem(t_f, angle_deg, N, limit_deg, options):
     return m, spec
 
 
-def opti_baseline(m, spec, mu="monotone"):
+def opti_baseline(m, spec, mu="monotone", ordering=None):
     """The same discretization (inner law, linear hold, Radau, constraints, scaling, warm start) as a plain CasADi Opti
     direct collocation: one symbolic expression per collocation point, Opti's defaults, Ipopt with the same tolerance."""
     opts, N, h = spec.options, spec.N, spec.t_f / spec.N
@@ -121,7 +124,8 @@ def opti_baseline(m, spec, mu="monotone"):
     miss = X[:, N] - xe - za
     opti.minimize(J + 0.5 * ca.dot(miss, Sa @ miss))
     opti.solver("ipopt", {"print_time": False, "record_time": True}, {"print_level": 0, "sb": "yes", "tol": opts.tol, "max_iter": opts.max_iter,
-                                                 "mumps_pivtol": 1e-4, "mu_strategy": mu})
+                                                 "mumps_pivtol": 1e-4, "mu_strategy": mu,
+                                                 **({} if ordering is None else {"mumps_pivot_order": ordering})})
     t0 = time.perf_counter()
     build = t0 - t_build
     try:
@@ -185,7 +189,7 @@ def main() -> None:
                     help="Ipopt barrier update, for our Ipopt rows and Opti alike (default monotone, the toolbox default)")
     ap.add_argument("--threads", type=int, default=2, help="threads of the interval derivatives (default 2: the machine's cores)")
     ap.add_argument("--expand", action="store_true",
-                    help="also one Ipopt solve with derivatives='expand' (the default: minutes of build)")
+                    help="also one Ipopt solve with derivatives='expand' (the whole NLP expanded: 14 s to minutes of build)")
     args = ap.parse_args()
     t_f, angle = (200.0, 0.1) if args.quick else (2000.0, 1.0)
     N = 10 if args.quick else max(1, int(round(t_f / args.step)))
@@ -208,11 +212,12 @@ def main() -> None:
                            _ocp_runs(m, spec, reps))
     if args.expand:
         m, spec = problem(t_f, angle, N, args.limit, options("ipopt", derivatives="expand", ipopt_options={"mu_strategy": args.mu}))
-        res["expand"] = _row("ipopt (derivatives='expand', the default)", _ocp_runs(m, spec, 1))
+        res["expand"] = _row("ipopt (derivatives='expand')", _ocp_runs(m, spec, 1))
     m, spec = problem(t_f, angle, N, args.limit, options("ipopt"))  # Opti reads the discretization only
     res["opti"] = _row(f"Opti (Ipopt, mu {args.mu})", [opti_baseline(m, spec, args.mu) for _ in range(reps)])
+    res["opti_amd"] = _row(f"Opti (Ipopt, mu {args.mu}, our AMD ordering; reported)", [opti_baseline(m, spec, args.mu, 0) for _ in range(reps)])
     if "ipopt" in res:
-        for k in ("expand", "opti"):
+        for k in ("expand", "opti", "opti_amd"):
             if k in res:
                 rel = abs(res[k]["cost"] - res["ipopt"]["cost"]) / abs(res["ipopt"]["cost"])
                 print(f"{k} vs ipopt: cost relative difference {rel:.1e}, iterations {res[k]['iterations']} vs {res['ipopt']['iterations']}")
@@ -232,7 +237,8 @@ def main() -> None:
         ratio = res["opti"]["solve"] / t
         print(f">= 3x faster than the Opti baseline: {ratio:.1f}x (Opti {res['opti']['solve']:.2f} s, {res['opti']['iterations']} iterations) "
               f"-> {'PASS' if ratio >= 3 else 'FAIL'}; build + solve: "
-              f"{(res['opti']['build'] + res['opti']['solve']) / tb:.1f}x")
+              f"{(res['opti']['build'] + res['opti']['solve']) / tb:.1f}x; against Opti with our AMD ordering (reported): "
+              f"{res['opti_amd']['solve'] / t:.1f}x")
     print(f"(load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores: scale the times by the machine's business)")
 
 

@@ -37,7 +37,7 @@ from tether_ocp.sweep import run_cases
 from tether_ocp.tvlqr import tvlqr
 from tether_ocp.weights import TERMINAL_LIMITS, maneuver_weights, max_control_vector, max_state_vector
 
-NAME, VERSION = "constraint_ablation", 2
+NAME, VERSION = "constraint_ablation", 3
 DEG = np.degrees(1.0)
 #: maneuver -> (state changes, duration s, the control sets flown)
 MANEUVERS = {

@@ -29,6 +29,7 @@ __all__: list[str] = []  # private: used by tether_ocp.simulation
 _FLAGS = ("-O1", "-shared", "-fPIC")
 _LOADED: dict[str, ca.Function] = {}  # this process's loaded libraries, by key
 _FAILED: set[str] = set()  # keys whose compilation failed in this process (not retried)
+_SEEN: dict[str, str] = {}  # a hash of each Function this process compiled (serialized, compiler, cache) -> its key
 
 
 def cache_dir() -> Path | None:
@@ -61,12 +62,20 @@ def compiled(f: ca.Function) -> ca.Function | None:
     cc, where = compiler(), cache_dir()
     if cc is None or where is None:
         return None
+    # this process has seen the same Function before: its key without generating the code again (the serialized
+    # Function takes 0.5 ms, the code and its Jacobian 8 ms: a fifth of a two-orbit simulation at n = 1)
+    seen = hashlib.sha256("\n".join([f.serialize(), cc, str(where)]).encode()).hexdigest()
+    key = _SEEN.get(seen)
+    if key in _LOADED:
+        return _LOADED[key]
+    if key in _FAILED:
+        return None
     name = f.name()
     gen = ca.CodeGenerator(f"{name}.c", {"with_header": False})
     gen.add(f)
     gen.add(f.jacobian())  # loaded by casadi.external as the Jacobian of `name` (its "jac_" + name symbol)
     code = gen.dump()
-    key = hashlib.sha256("\n".join([code, cc, *_FLAGS, ca.__version__]).encode()).hexdigest()[:24]
+    key = _SEEN[seen] = hashlib.sha256("\n".join([code, cc, *_FLAGS, ca.__version__]).encode()).hexdigest()[:24]
     if key in _LOADED:
         return _LOADED[key]
     if key in _FAILED:

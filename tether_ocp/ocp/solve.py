@@ -72,6 +72,11 @@ def _ipopt_options(opts, verbose: bool) -> dict:
            # states carry no curvature), so Ipopt regularizes a convex QP by 1e4 and crawls: measured
            # 100+ iterations on the linear model where 1e-4 gives the one-step QP solution
            "ipopt.mumps_pivtol": 1e-4,
+           # MUMPS' fill-reducing ordering: AMD (0) instead of its automatic choice (7). The KKT matrices are banded
+           # interval by interval, and AMD orders them in less time: measured on bench/ocp.py (N = 100, the 2-core
+           # machine, 2 solves each) 4.16 s against 5.34 s, the same 51 iterations and cost to 9 digits (QAMD 4.26,
+           # PORD 4.67, METIS 4.84, AMF 4.89 s)
+           "ipopt.mumps_pivot_order": 0,
            # Ipopt relaxes variable bounds by 1e-8 of their (scaled) size; project the answer back onto them
            "ipopt.honor_original_bounds": "yes"}
     out.update({f"ipopt.{k}": v for k, v in opts.ipopt_options.items()})

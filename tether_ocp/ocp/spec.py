@@ -74,14 +74,15 @@ class OCPOptions:
         open loop from x0 through the OCP's own integrator (exact discretized dynamics); for controls already
         piecewise constant on the same grid. Controls sampled from a continuous feedback law drift open loop
         (measured on maneuver 1: 118 Ipopt iterations with replay against 32 without).
-    derivatives : {"expand", "interval", "graph"}
-        How the solver's Jacobian and Hessian are built, the same numbers each way to round-off: "expand" (the whole
-        NLP expanded into one SX graph and differentiated whole; 150–200 s to build at N = 100 on bench/ocp.py, loaded
-        machine), "interval" (each mapped interval function differentiated alone in SX, the blocks assembled on the MX
-        NLP: 7–17 s to build there, the same 58 iterations and cost; but round-off alone changes Ipopt's path on
-        ill-conditioned cases: the ablation's maneuver 1 at +-10 deg took 300 iterations against 120) or "graph"
-        (CasADi's AD of the MX graph: 2–4 times slower to evaluate). fatrop takes no derivative functions ("interval"
-        expands for it); with ``jit`` CasADi's own are compiled.
+    derivatives : {"interval", "expand", "graph"}
+        How the solver's Jacobian and Hessian are built, the same numbers each way to round-off: "interval" (the
+        default: each mapped interval function differentiated alone in SX, the blocks assembled on the MX NLP; 1.9 s to
+        build at N = 100 on bench/ocp.py, the 2-core machine, the same 51 iterations and cost to 13 digits as "expand"),
+        "expand" (the whole NLP expanded into one SX graph and differentiated whole: 13.7 s to build there, 150–200 s
+        on a loaded machine) or "graph" (CasADi's AD
+        of the MX graph: 2–4 times slower to evaluate). Round-off alone can change Ipopt's path on ill-conditioned
+        cases (the ablation's maneuver 1 at +-10 deg once took 300 iterations against 120; now 120 both ways). fatrop
+        takes no derivative functions ("interval" expands for it); with ``jit`` CasADi's own are compiled.
     threads : int
         With ``derivatives="interval"``: the mapped interval derivatives are evaluated on this many threads
         (CasADi's thread map; the same numbers as serially), >= 1. Other settings ignore it.
@@ -100,7 +101,7 @@ class OCPOptions:
     stage_guess: Literal["auto", "interpolate", "solve"] = "auto"
     warm_start_replay: bool = False
     control_hold: Literal["zero", "linear"] = "zero"
-    derivatives: Literal["expand", "interval", "graph"] = "expand"
+    derivatives: Literal["expand", "interval", "graph"] = "interval"
     threads: int = 1
 
     def __post_init__(self) -> None:
