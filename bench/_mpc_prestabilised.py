@@ -4,7 +4,7 @@ In: the six aero cases of the constraint-ablation study (maneuver_1, maneuver_2,
 Out: a printed table and one dict per case. Flown on the *nonlinear* model, u = u_eq - K (x - x_eq) + c sampled
 every 2 s (K: the sampled LQR of Bryson's weights on attitude and body rates, the index's on the tether states),
 with the correction c held over 30 blocks per maneuver (block = t_f / 30: 66.7 s, 100 s, 33.3 s), bounds on the
-total input at every block start, OSQP at the defaults (eps 1e-4, polishing): the setup of
+total input at every block start, OSQP at the defaults (eps 1e-5, polishing): the setup of
 problems/constraint_ablation.py ``fly_mpc``. Per QP step: thread CPU time (median, p95; the least of R identical
 runs, which the deterministic settings make identical) and the applied input's error against the same QP solved
 at eps 1e-10 with polishing (% of the bound range; polishing solves the KKT system of the converged active set,
@@ -28,7 +28,7 @@ def _pre_setup(maneuver: str, limit_deg: float):
     from tether_ocp import ActuatorLimits, build_model, find_equilibrium, linearize, paper_1994
     from tether_ocp.weights import TERMINAL_LIMITS, maneuver_weights
 
-    model = build_model(paper_1994(), 1, "aero")  # the default tether, as measured
+    model = build_model(paper_1994(), 1, "aero", tether_mass="none")  # the ablation's model: the paper's massless tether
     eq = find_equilibrium(model)
     lin = linearize(model, eq)
     Qb, R, S_f = maneuver_weights(model, eq.x, TERMINAL_LIMITS)
@@ -97,7 +97,7 @@ def prestabilised_case(maneuver: str, limit_deg: float, repeats: int) -> dict:
 def run_prestabilised(cases, repeats: int) -> list[dict]:
     """The table of the pre-stabilised MPC on the aero cases, with PASS/FAIL against the targets."""
     print(f"\n== pre-stabilised MPC (u = u_eq - K dx + c, K the sampled LQR, Bryson on attitude and rates), nonlinear closed loop: dt = {PRE_DT:g} s,"
-          f" c held over {PRE_BLOCKS} blocks per maneuver, bounds at block starts, OSQP eps 1e-4 + polish; step = one QP (CPU, least of"
+          f" c held over {PRE_BLOCKS} blocks per maneuver, bounds at block starts, OSQP eps 1e-5 + polish; step = one QP (CPU, least of"
           f" {repeats} identical runs); error = |u - u_accurate|inf / bound range, accurate = eps 1e-10 + polish")
     print("maneuver    limit  block s | CPU med   p95 ms | wall med | its med/max | max err % | miss deg (LQ sat.)"
           "     | cost (LQ sat.)        | max|u| deg | time  err")
@@ -117,7 +117,7 @@ def run_prestabilised(cases, repeats: int) -> list[dict]:
           f" p95/median worst {max(r['cpu_p95'] / r['cpu_median'] for r in rows):.2f}; input error median"
           f" {100 * np.median(err):.3f} %, worst {100 * max(err):.3f} %")
     print(f"  {'PASS' if max(med) <= PRE_TIME_TARGET else 'FAIL'}  median step <= {1e3 * PRE_TIME_TARGET:g} ms in every case"
-          f" (block {PRE_BLOCKS} per maneuver, dt {PRE_DT:g} s, OSQP eps 1e-4 + polish)")
+          f" (block {PRE_BLOCKS} per maneuver, dt {PRE_DT:g} s, OSQP eps 1e-5 + polish)")
     print(f"  {'PASS' if max(err) <= ACCURACY_TARGET else 'FAIL'}  applied input within 1 % of the accurate QP's in every case")
     return rows
 

@@ -14,9 +14,8 @@ the same inner loop every `mpc_dt` s. A reachability OCP gives the largest theta
 of it is flown too. `success`: completed, within its claims (limits, eps >= 0, alpha-beta bound), every final miss
 within 10 % of the change, and (OCP) flown cost within 10 % of the predicted.
 
-Reproduces: no figure of the paper (it drops both constraints); the maneuvers of Figs. 12-18 and a radial one, with
-the constraints put back. Writes ``results/constraint_ablation/`` (summary.json with ``cases`` and ``reachability``,
-table.md, figures).
+Reproduces: no figure of the paper (it drops both constraints); the maneuvers of Figs. 12-18 and a radial one, with the
+constraints put back. Writes ``results/constraint_ablation/`` (summary.json with ``cases``, ``reachability``, table.md, figures).
 """
 from __future__ import annotations
 
@@ -26,8 +25,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from tether_ocp import (ActuatorLimits, TimeVaryingFeedback, build_model, find_equilibrium, finite_horizon_lq, linearize,
-                        lqr, paper_1994, simulate)
+from tether_ocp import ActuatorLimits, TimeVaryingFeedback, build_model, find_equilibrium, finite_horizon_lq, linearize, paper_1994, simulate
 from tether_ocp.metrics import constraint_metrics, quadratic_index
 from tether_ocp.ocp import AngleOfAttackBounds, ControlBounds, OCPOptions, OCPSpec, TetherSlack, interval_defects, refine_substeps, solve_ocp
 from tether_ocp.plotting import Curve, Panel, ratio_table, symbol, time_histories
@@ -37,7 +35,7 @@ from tether_ocp.sweep import run_cases
 from tether_ocp.tvlqr import tvlqr
 from tether_ocp.weights import TERMINAL_LIMITS, maneuver_weights, max_control_vector, max_state_vector
 
-NAME, VERSION = "constraint_ablation", 3
+NAME, VERSION = "constraint_ablation", 4
 DEG = np.degrees(1.0)
 #: maneuver -> (state changes, duration s, the control sets flown)
 MANEUVERS = {
@@ -65,7 +63,7 @@ AOA_LIMIT = float(np.radians(20.0))
 MISS_SHARE, COST_SHARE = 0.10, 0.10  # the final miss allowed on each target state (share of its change); the OCP's flown cost off its prediction
 DEFECT_MAX = {"attitude": 0.01, "body_rates": 0.01, "tether": 0.001}  # issue 12 item 1: an aero plan above these is refined
 DEFECT_GROUPS = {"attitude": ("Phi", "Theta", "Psi"), "body_rates": ("p", "q", "r"), "tether": ("phi_1", "theta_1", "eps_1", "v1_1", "v2_1", "v3_1")}
-DEFECT_LIMITS, MAX_SUBSTEPS = {n: DEFECT_MAX[g] for g, names in DEFECT_GROUPS.items() for n in names}, 8
+DEFECT_LIMITS, MAX_SUBSTEPS, REPLAY_DRIFT = {n: DEFECT_MAX[g] for g, names in DEFECT_GROUPS.items() for n in names}, 8, 0.05  # drift: tracking_law
 CLAIM_TOL = {"limits": 1e-9, "eps_m": 0.05, "aoa_rad": float(np.radians(0.5))}  # what "within" tolerates on the closed loop (eps: a 5 cm dip where the plan rides eps = 0 at its nodes)
 
 
@@ -129,7 +127,7 @@ def run(cfg: Config = Config(), options: SweepOptions = SweepOptions()) -> Summa
     rule = {"final_miss_share_of_change": MISS_SHARE, "ocp_cost_share_off_prediction": COST_SHARE, "claims_tolerance":
             {"limits_share": CLAIM_TOL["limits"], "eps_m": CLAIM_TOL["eps_m"], "aoa_deg": float(np.degrees(CLAIM_TOL["aoa_rad"]))}}
     record = {"config": asdict(cfg), "success_rule": rule, "reachability": reach_records, "cases": records,
-              "mpc_vs_saturated_lq": mpc_vs_lq(records), "not_flown_beyond_reach": [asdict(c) for c in beyond],
+              "mpc_vs_saturated_lq": mpc_vs_lq(records, scales), "not_flown_beyond_reach": [asdict(c) for c in beyond],
               **({"failed_cases": raised} if raised else {})}
     return Summary(NAME, record, {"figures": figures}, started=started, sweep=sweep.info)
 
@@ -148,12 +146,9 @@ def setup(maneuver: str, control_key: str, scale: float = 1.0) -> Setup:
     control, umax = CONTROLS[control_key]
     model = build_model(paper_1994(), 1, control, tether_mass="none")  # the paper's massless, drag-free tether
     eq = find_equilibrium(model)
-    lin = linearize(model, eq)
-    changes, t_f, _ = MANEUVERS[maneuver]
-    changes = {k: scale * v for k, v in changes.items()}
-    z_f = np.zeros(model.nx)
-    for name, v in changes.items():
-        z_f[model.state_names.index(name)] = v
+    lin, (changes, t_f, _) = linearize(model, eq), MANEUVERS[maneuver]
+    changes, z_f = {k: scale * v for k, v in changes.items()}, np.zeros(model.nx)
+    z_f[[model.state_names.index(name) for name in changes]] = list(changes.values())
     Qb, R, S_f = maneuver_weights(model, eq.x, TERMINAL_LIMITS)
     if maneuver == "radial_reel_in":
         R = 1e-2 * R  # a reel-in by thrust needs ~170 N at the end; the default 2 N Bryson scale would refuse to move
@@ -291,15 +286,18 @@ def solve_plan(s: Setup, spec, retryable: bool):
 
 
 def tracking_law(s: Setup, res, limits):
-    """(TVLQR, '') or (None, why): a TVLQR (Bryson weights) along the plan at 1 s, the OCP's own law (inner gain and the
-    correction, linear between nodes) flown from x0 (it differs from the nodes by the defects only); its reference is
-    integrated under that law, and u* is the law's output (held linearly, the reference jumped by 1 s of that hold at
-    every sample: flown cost 1.12x the replay's on maneuver 2). Where that replay, open loop in the tether states,
-    leaves the model's range, the reference is integrated from each OCP node instead. Robustness reuses it."""
+    """(TVLQR, '') or (None, why): a TVLQR (Bryson weights) along the plan at 1 s, the OCP's own law (inner gain, correction linear
+    between nodes) flown from x0: its reference integrated under that law, u* the law's output. Where that replay, open loop in the
+    tether states, leaves the model's range or the plan (a tether state off a node by > REPLAY_DRIFT of its excursion: 3e-6 on
+    maneuver 1 by thrust, 0.74 on maneuver 2 +-10 deg with the alpha-beta bound, |alpha| 109 deg; the attitude's share is no
+    measure: 11 % of q's 3e-5 rad/s there by thrust), the reference is integrated from each OCP node instead. Robustness reuses it."""
     own = TimeVaryingFeedback(res.t, np.repeat(res.inner_gain[None], res.t.size, axis=0), res.correction, s.eq.x, s.eq.u, limits=limits)
     plan = simulate(s.model, s.eq.x, s.t_f, own, dt_output=1.0)
-    law = tvlqr(s.model, plan if plan.success else res.trajectory, s.Qb, s.R, limits=limits, u_hold="linear", plan_law=own)
-    note = "" if plan.success else f"reference from the OCP's nodes (the replay from x0: {plan.message[:90]})"
+    i = [s.model.state_names.index(n) for n in DEFECT_GROUPS["tether"]]  # the maneuver's states (the attitude: the inner loop's)
+    drift = float(np.max(np.abs(plan.x[np.searchsorted(plan.t, res.t - 1e-9)][:, i] - res.x[:, i]) / np.maximum(np.ptp(res.x[:, i], 0), 1e-12))) if plan.success else np.inf
+    law = tvlqr(s.model, plan if drift <= REPLAY_DRIFT else res.trajectory, s.Qb, s.R, limits=limits, u_hold="linear", plan_law=own)
+    note = "" if drift <= REPLAY_DRIFT else ("reference from the OCP's nodes (the replay from x0: " +
+                                            (f"{drift:.3g} x an excursion off the plan's nodes)" if plan.success else f"{plan.message[:90]})"))
     return (law, note) if law.success else (None, f"the TVLQR along the plan failed: {law.message}")
 
 
@@ -382,13 +380,15 @@ def reach_record(r: Reach) -> dict:
     return out
 
 
-def mpc_vs_lq(records: list[dict]) -> list[dict]:
-    """Per aero maneuver: the MPC's largest final miss against the saturated LQ law's (item 4 of issue 12)."""
+def mpc_vs_lq(records: list[dict], scaled=()) -> list[dict]:
+    """Per aero maneuver (item 4 of issue 12): the MPC's largest final miss and cost against the saturated LQ law's; beyond_reach: in `scaled`."""
     key = lambda q: (q["maneuver"], q["scale"], q["control"])  # noqa: E731
     lqs = {key(q): q for q in records if q["controller"] == "LQ saturated" and "metrics" in q}
-    return [{"maneuver": r["maneuver"], "scale": r["scale"], "control": r["control"], "mpc_miss": case_miss(r), "lq_saturated_miss":
-             case_miss(lqs[key(r)]), "mpc_not_worse": case_miss(r) <= case_miss(lqs[key(r)]) * (1 + 1e-6)} for r in records
-            if r["controller"] == "MPC limits+slack" and r["control_kind"] == "aero" and "metrics" in r and key(r) in lqs]
+    return [{"maneuver": r["maneuver"], "scale": r["scale"], "control": r["control"], "mpc_miss": case_miss(r), "lq_saturated_miss": case_miss(lq),
+             "mpc_not_worse": case_miss(r) <= case_miss(lq) * (1 + 1e-6), "mpc_cost": r["cost"], "lq_saturated_cost": lq["cost"],
+             "lq_saturated_completed": lq["completed"], "beyond_reach": r["scale"] == 1.0 and (r["maneuver"], r["control"]) in scaled}
+            for r in records if r["controller"] == "MPC limits+slack" and r["control_kind"] == "aero" and "metrics" in r and key(r) in lqs
+            for lq in (lqs[key(r)],)]
 
 
 def case_miss(c) -> float:

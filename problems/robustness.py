@@ -50,7 +50,7 @@ from tether_ocp.perturbations import PAPER_STATION_KEEPING  # noqa: E402
 from tether_ocp.studies import Summary, SweepOptions, main  # noqa: E402
 from tether_ocp.sweep import failed_cases, run_cases  # noqa: E402
 
-NAME, VERSION = "robustness", 2
+NAME, VERSION = "robustness", 3
 MANEUVER, CONTROL = "maneuver_1", "aero_10deg"
 #: controller -> (kind, control, claims eps >= 0)
 CONTROLLERS = {"SK aero LQR": ("sk", "aero", False), "SK reaction LQR": ("sk", "thrust", False),

@@ -2,6 +2,7 @@
 into a temporary results folder."""
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -180,3 +181,25 @@ def test_main_passes_the_options_only_to_studies_on_the_case_runner(results):
 def test_study_robustness():
     # the quick run end to end is tests/test_robustness.py::test_quick_config_end_to_end (about 35 s); here its size
     assert load("robustness").QUICK.n_samples == 10
+
+
+def test_the_ablations_tvlqr_reference_leaves_a_replay_that_drifts_off_the_plan():
+    # the TVLQR's reference is the plan replayed from x0 under its own law, unless that replay leaves the plan's nodes by
+    # more than REPLAY_DRIFT of a state's excursion (maneuver 2 at +-10 deg with the alpha-beta bound: 10.9 x, |alpha| 109
+    # deg); then it is integrated from each node. A plan whose nodes after the first are moved by 10 % of the excursion
+    # must switch; the plan itself must not (its tether states replay to ~1e-5 of their excursion)
+    from dataclasses import replace
+
+    from tether_ocp.ocp import solve_ocp
+
+    mod = load("constraint_ablation")
+    s = mod.setup("radial_reel_in", "thrust_200N")
+    knobs = mod.Case("radial_reel_in", "thrust_200N", "OCP limits+slack", 1.0, 20, "radau", 3, 2, 300, 2.0, 30, 0.25, 2.0)
+    res = solve_ocp(s.model, mod.ocp_spec(s, knobs, mod.ocp_constraints(s, True, True, False), warm=mod.warm_start(s, knobs, True)))
+    assert res.success, res.message
+    law, note = mod.tracking_law(s, res, s.limits)
+    assert law is not None and note == ""
+    x = res.x.copy()
+    x[1:] += 0.1 * np.ptp(res.x, axis=0)
+    law, note = mod.tracking_law(s, replace(res, x=x), s.limits)
+    assert law is not None and re.search(r"reference from the OCP's nodes \(the replay from x0: 0\.[01]\d* x an excursion", note), note

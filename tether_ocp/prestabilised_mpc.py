@@ -178,7 +178,9 @@ class PrestabilisedMPC:
         Let OSQP polish the solution (an active-set KKT solve after ADMM). Measured on the aero
         maneuvers: at 1e-5 without polishing the applied input is up to 5.6 % of the bound range
         away from the accurate QP's (1e-6: 3.5 %; the terminal weight dominates the relative
-        residuals); at the default 1e-4 with polishing within 0.5 %, in 16-20 iterations.
+        residuals); with polishing, at 1e-4 within 1.9 % (fast maneuver at +-20 deg; 0.45 % at +-10 deg), at
+        the default 1e-5 within 0.07 % in 16-30 iterations (median), the step's median 1.2-1.5 ms on
+        the 2-core machine (bench/mpc.py).
     max_iter : int
         OSQP iteration limit per solve.
 
@@ -221,7 +223,7 @@ class PrestabilisedMPC:
                  inner: Literal["lqr", "terminal_lq"] = "lqr", K: ArrayLike | None = None,
                  inner_weights: tuple[ArrayLike, ArrayLike] | None = None, check_every: int | None = None,
                  state_scale: ArrayLike | None = None, control_scale: ArrayLike | None = None,
-                 q_regularization: float = 1e-9, eps_abs: float = 1e-4, eps_rel: float = 1e-4, polish: bool = True,
+                 q_regularization: float = 1e-9, eps_abs: float = 1e-5, eps_rel: float = 1e-5, polish: bool = True,
                  max_iter: int = 10_000) -> None:
         if not (hasattr(lin, "A") and hasattr(lin, "B")):
             raise ParameterError(f"`lin` must be a LinearSystem (with A and B); got {type(lin).__name__}.")
