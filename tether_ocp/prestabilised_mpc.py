@@ -178,9 +178,10 @@ class PrestabilisedMPC:
         Let OSQP polish the solution (an active-set KKT solve after ADMM). Measured on the aero
         maneuvers: at 1e-5 without polishing the applied input is up to 5.6 % of the bound range
         away from the accurate QP's (1e-6: 3.5 %; the terminal weight dominates the relative
-        residuals); with polishing, at 1e-4 within 1.9 % (fast maneuver at +-20 deg; 0.45 % at +-10 deg), at
-        the default 1e-5 within 0.07 % in 16-30 iterations (median), the step's median 1.2-1.5 ms on
-        the 2-core machine (bench/mpc.py).
+        residuals); with polishing and the index's S_f as terminal weight, at 1e-4 within 1.9 % (fast
+        maneuver at +-20 deg; 0.45 % at +-10 deg), at the default 1e-5 within 0.07 %; with the ablation's
+        2 x S_f at 1e-5 within 0.001 %, 18-58 iterations (median), median step 1.1-2.1 ms on the 2-core
+        machine (bench/mpc.py).
     max_iter : int
         OSQP iteration limit per solve.
 
