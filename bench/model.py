@@ -5,8 +5,11 @@ Part 1, for n = 1, 5, 20, 50 segments: the median time of one evaluation of `f` 
 
 Part 2, the simulation: two orbits (10 619 s) uncontrolled from a set of initial states (the paper's
 perturbation and two seeded variants), output on 201 points, for n = 1, and for n = 5 from the paper's
-state (``--quick``: n = 1, the paper's state). Ours: ``tether_ocp.simulate`` with its defaults (CVODES Adams, rtol 1e-10) and
-``compiled=True`` (the right-hand side compiled to C, built on the warm-up call and cached). Baselines, the strongest a competent user would pick, all on the
+state (``--quick``: n = 1, the paper's state). Ours: ``tether_ocp.simulate(method="dopri5", rtol=1e-9)`` (``--rtol``; the
+per-state absolute tolerances: simulate's): Dormand-Prince 5(4) and the right-hand side compiled to C in one library, built
+on the warm-up call and cached (``--adams``: CVODES Adams with ``compiled=True`` at rtol 1e-10, simulate's defaults; at rtol
+1e-10 dopri5's error, 1.4e-9, is the references' own agreement, which DOP853 cannot reach at any rtol). Baselines, the
+strongest a competent user would pick, all on the
 same CasADi right-hand side called once per evaluation: scipy ``solve_ivp`` RK45, DOP853, and LSODA with the
 exact Jacobian; each at the loosest rtol whose error is no larger than ours (the search stops at a run over
 ``CAP`` s). Accuracy of both sides against an independent reference: CVODES BDF with Newton iteration (not
@@ -15,8 +18,8 @@ the first n = 1 state without ``--quick``, checked against a second one, scipy D
 Errors are max |x - ref| over time and states relative to each state's excursion.
 
 Targets (issue 15), every scenario at n = 1: >= 50x faster than RK45 and >= 20x faster than DOP853 at equal
-accuracy; LSODA + Jacobian is reported. Run: python bench/model.py [--quick] [--interpreted]
-(``--interpreted``: ours with ``compiled=False``, the default).
+accuracy; LSODA + Jacobian is reported. Run: python bench/model.py [--quick] [--adams] [--interpreted]
+(``--interpreted``: CVODES Adams with ``compiled=False``, simulate's defaults).
 """
 
 from __future__ import annotations
@@ -33,6 +36,10 @@ from tether_ocp.simulation import default_abstol
 
 QUICK = "--quick" in sys.argv
 INTERPRETED = "--interpreted" in sys.argv
+ADAMS = "--adams" in sys.argv or INTERPRETED
+# ours; the baselines match its error. 1e-9 for dopri5: its error there (9e-9) is below the Adams default's at 1e-10 (2.2e-8)
+# and 6x above the references' own agreement (1.5e-9); at 1e-10 (1.4e-9) DOP853 cannot reach it at any rtol
+RTOL = float(sys.argv[sys.argv.index("--rtol") + 1]) if "--rtol" in sys.argv else (1e-10 if ADAMS else 1e-9)
 EVAL_NS = (1, 5, 20, 50)
 SIM_NS = (1,) if QUICK else (1, 5)
 N_STATES = 1 if QUICK else 3
@@ -69,7 +76,7 @@ def scenario(m, eq, label, x0, check_reference: bool) -> dict:
         ref2 = dop853_reference(rhs0, x0, grid, default_abstol(m) / 100)
         print(f"   references: CVODES BDF rtol 1e-13 vs DOP853 rtol 1e-13 differ by "
               f"{error_relative_to_excursion(ref2, ref, eq.x):.1e} of the excursion")
-    kw = {"compiled": not INTERPRETED}
+    kw = {"rtol": RTOL, **({"method": "adams", "compiled": not INTERPRETED} if ADAMS else {"method": "dopri5"})}
     ours = simulate(m, x0, T, t_eval=grid, **kw)
     t_ours = median_time(lambda: simulate(m, x0, T, t_eval=grid, **kw), repeat=3, min_time=0.0)
     e_ours = error_relative_to_excursion(ours.x, ref, eq.x)
@@ -80,7 +87,7 @@ def scenario(m, eq, label, x0, check_reference: bool) -> dict:
 
 
 def main() -> None:
-    print(f"bench/model.py{' --quick' if QUICK else ''}{' --interpreted' if INTERPRETED else ''}: {load_line()}")
+    print(f"bench/model.py{' --quick' if QUICK else ''}{' --adams' if ADAMS else ''}{' --interpreted' if INTERPRETED else ''}: {load_line()}")
     evaluations()
     rows = []
     t_start = time.perf_counter()
@@ -90,7 +97,8 @@ def main() -> None:
         for k, (label, x0) in enumerate(initial_states(m, eq.x, N_STATES if n == 1 else 1)):
             rows.append(scenario(m, eq, label, x0, check_reference=(k == 0 and n == 1 and not QUICK)))
     print(f"\nsimulation part: {time.perf_counter() - t_start:.0f} s; {load_line()}")
-    print(f"\n| n | scenarios | ours (CVODES Adams{', interpreted' if INTERPRETED else ', compiled'}) median | our error (worst) | baseline | its error (worst) "
+    ours = "dopri5, compiled" if not ADAMS else f"CVODES Adams, {'interpreted' if INTERPRETED else 'compiled'}"
+    print(f"\n| n | scenarios | ours ({ours}) median | our error (worst) | baseline | its error (worst) "
           "| ratio median | ratio worst | target |")
     print("|---|---|---|---|---|---|---|---|---|")
     ok = True

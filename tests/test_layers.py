@@ -15,7 +15,7 @@ LAYERS = {
     "validation": 1,
     "atmosphere": 2, "params": 2, "frames": 2, "trajectory": 2, "discretize": 2,
     "dynamics": 3, "_tether_nodes": 3, "model": 3,
-    "equilibrium": 4, "linearization": 4, "feedback": 4, "simulation": 4, "_compiled": 4, "perturbations": 4, "metrics": 4,
+    "equilibrium": 4, "linearization": 4, "feedback": 4, "simulation": 4, "_compiled": 4, "_dopri5": 4, "perturbations": 4, "metrics": 4,
     "lqr": 5, "_care": 5, "weights": 5, "finite_horizon": 5, "_riccati_flow": 5, "mpc": 5, "_osqp_qp": 5, "_mpc_qp": 5, "_condensed_qp": 5, "_pbh": 5, "shrinking_mpc": 5, "prestabilised_mpc": 5, "_prestabilised_qp": 5, "ocp": 5, "tvlqr": 5,
     "paper_data": 6, "calibration": 6, "plotting": 6,
     "studies": 7, "sweep": 7, "__init__": 8, "__main__": 8, "cli": 8,

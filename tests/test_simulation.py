@@ -239,3 +239,40 @@ def test_without_a_compiler_the_compiled_option_falls_back_to_the_interpreted_ru
     assert _compiled.cache_dir() is None
     with pytest.raises(ParameterError, match="`compiled` must be True or False"):
         simulate(m, x0, 10.0, compiled="yes")
+
+
+def test_dopri5_meets_1e6_of_the_excursion_over_two_orbits_and_converges_at_fifth_order():
+    # the compiled Dormand-Prince (method="dopri5") against the same independent reference as the default run above;
+    # with the step fixed by max_step (rtol 0.5: no step is rejected), halving it divides the global error by ~2^5
+    # (measured orders 5.9 and 5.5 at h = 2, 1, 0.5 s; below that the reference's own error takes over)
+    m, eq = model_and_equilibrium(1, "aero")
+    x0 = paper_perturbation(m, eq.x)
+    T = 2 * m.params.orbit.period
+    tr = simulate(m, x0, T, dt_output=100.0, method="dopri5")
+    f = m.f
+    ref = solve_ivp(lambda t, x: np.array(f(x, np.zeros(3))).ravel(), (0, T), x0, method="DOP853",
+                    t_eval=tr.t, rtol=1e-13, atol=1e-13 * np.maximum(np.abs(x0), 1e-3))
+    excursion = np.max(np.abs(ref.y.T - eq.x), axis=0)
+    err = np.max(np.abs(tr.x - ref.y.T), axis=0) / excursion
+    assert tr.success and np.max(err) <= 1e-6, dict(zip(m.state_names, err))
+    sub = (0.0, 400.0)
+    exact = simulate(m, x0, sub[1], dt_output=100.0, rtol=1e-13)
+    errs = [np.max(np.abs(simulate(m, x0, sub[1], dt_output=100.0, method="dopri5", rtol=0.5, max_step=h).x - exact.x))
+            for h in (2.0, 1.0, 0.5)]
+    orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
+    assert np.all((4.5 < orders) & (orders < 6.5)), (errs, orders)
+
+
+def test_dopri5_stops_a_run_leaving_the_range_where_adams_does_and_falls_back_without_a_compiler(tmp_path, monkeypatch):
+    from tether_ocp import _compiled
+
+    m, eq = model_and_equilibrium(1, "aero")
+    x0 = eq.x.copy()
+    x0[m.idx_rates.start + 1] = 0.9  # Theta passes 85 deg within ~2 s
+    a, d = (simulate(m, x0, 10.0, dt_output=1.0, method=k) for k in ("adams", "dopri5"))
+    assert not d.success and "Theta reached 85.0 deg" in d.message and abs(d.t[-1] - a.t[-1]) < 1e-3 * a.t[-1]
+    monkeypatch.setenv("TETHER_OCP_CACHE", str(tmp_path))
+    monkeypatch.setenv("CC", "no-such-compiler-tether-ocp")
+    assert _compiled.compiler() is None
+    x1 = paper_perturbation(m, eq.x)
+    assert np.array_equal(simulate(m, x1, 200.0, dt_output=10.0, method="dopri5").x, simulate(m, x1, 200.0, dt_output=10.0).x)

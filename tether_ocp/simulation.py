@@ -9,8 +9,8 @@ grid); a ``StateFeedback`` ``u = u_eq - K (x - x_eq)`` or ``TimeVaryingFeedback`
 embedded in the symbolic right-hand side; any ``SampledController`` (``sample_time`` in s, ``(t, x) -> u``,
 e.g. :class:`tether_ocp.mpc.LinearMPC`), held between samples, its command saturated by ``limits``.
 
-CVODES (Adams; BDF for embedded laws). Default tolerances (rtol 1e-10, per-state absolute ones) keep
-the error below 1e-6 of the excursion over two orbits (``tests/test_simulation.py``).
+CVODES (Adams; BDF for embedded laws) or a compiled Dormand-Prince (``method="dopri5"``). Default tolerances (rtol
+1e-10, per-state absolute ones) keep the error below 1e-6 of the excursion over two orbits (``tests/test_simulation.py``).
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from typing import Callable
 import casadi as ca
 import numpy as np
 
-from . import _compiled
+from . import _compiled, _dopri5
 from .errors import ParameterError
 from .feedback import ActuatorLimits, SampledController, StateFeedback, TimeVaryingFeedback
 from .model import _VECTOR_OUTPUTS, TetherModel
@@ -138,7 +138,9 @@ def _integrator(model: TetherModel, rhs_x, p_sym, grid, rtol, max_step, method="
     scale = default_abstol(model) / 1e-12
     z = ca.SX.sym("z", model.nx)
     ode = ca.substitute(rhs_x, model.x_sym, z * scale) / scale
-    dae = {"x": z, "p": p_sym, "t": model.t_sym, "ode": ode}
+    if method == "dopri5" and (F := _dopri5.integrator(model.t_sym, z, p_sym, ode, grid, rtol, 1e-12, max_step, max_steps, min_step)):
+        return F, scale
+    method, dae = ("adams" if method == "dopri5" else method), {"x": z, "p": p_sym, "t": model.t_sym, "ode": ode}
     if compile_:  # the same expression as C (and its Jacobian, for BDF), cached on disk; None without a compiler
         e = ca.SX(0, 1)
         dae = _compiled.compiled(ca.Function("tether_ode", [model.t_sym, z, e, p_sym, e], [ode, e, e, e], ca.dyn_in(), ca.dyn_out())) or dae
@@ -197,12 +199,14 @@ def simulate(
         :func:`default_abstol`).
     max_step : float, optional
         Largest integrator step (s).
-    method : {"auto", "adams", "bdf"}
+    method : {"auto", "adams", "bdf", "dopri5"}
         CVODES multistep method. ``"adams"`` (functional iteration): the tether's axial and transverse
         modes are lightly damped oscillations that must be resolved anyway, so a non-stiff method is
         1.2x (n = 1) to 4x (n = 20) faster than BDF at the same tolerance. ``"bdf"`` (Newton iteration):
         closed loops made stiff by high feedback gains (a terminal LQ law near t_f). ``"auto"``:
-        BDF for the embedded feedback laws, Adams otherwise.
+        BDF for the embedded feedback laws, Adams otherwise. ``"dopri5"``: Dormand-Prince 5(4) compiled to C
+        with the right-hand side (:mod:`tether_ocp._dopri5`; non-stiff runs; CVODES Adams without a compiler
+        and for the retries after a failure; the same tolerances; bench/model.py measures it).
     progress : callable(str), optional
         Receives a line of progress now and then for long sampled runs.
     stop_when : StopWhen or None
@@ -233,18 +237,16 @@ def simulate(
 
     Notes
     -----
-    The range check costs nothing measurable (about 1 % on ``bench/model.py``) and leaves every run
-    that stays inside bitwise as before: CVODES integrates ``if_else(all ratios < 1, f, NaN)``, equal to
-    ``f`` inside. Outside, the NaN makes CVODES fail within a few steps of the crossing (not after up to
-    500 000 steps of a tumble); the run is integrated again interval by interval up to the failing one,
-    and the crossing is located by bisection (to 2^-14 of an output interval): solve_ivp's terminal
-    event without an event function, which also catches a crossing between samples.
+    The range check costs nothing measurable (about 1 % on ``bench/model.py``) and leaves every run that stays inside
+    bitwise as before: CVODES integrates ``if_else(all ratios < 1, f, NaN)``, equal to ``f`` inside. Outside, the NaN
+    makes CVODES fail within a few steps of the crossing (not after up to 500 000 steps of a tumble); the run is
+    integrated again interval by interval up to the failing one, and the crossing is located by bisection (to 2^-14 of
+    an output interval): solve_ivp's terminal event without an event function, catching crossings between samples.
 
     ``compiled=True`` gives bitwise the same trajectory, 1.2-1.5x faster (two-orbit runs, n = 1 and 5:
     CasADi's per-call overhead and CVODES's own work dominate once f is compiled), after a build of
-    2-15 s per expression on first use (n = 1-5; more for large n; the gains and limits are constants of
-    the expression, so a new law or model means a new build). It pays
-    when one model and law run many times (initial-state sweeps) or for long runs, not for one short run.
+    2-15 s per expression on first use (n = 1-5; more for large n; the gains and limits are constants of the
+    expression, so a new law or model means a new build): for sweeps over one model and law, or long runs.
     """
     if not isinstance(model, TetherModel):
         raise ParameterError(f"`model` must be a TetherModel; got {type(model).__name__}.")
@@ -252,7 +254,7 @@ def simulate(
     t_final = as_float("t_final", t_final, positive=True, unit="s")
     if not 0 < as_float("rtol", rtol) < 1:
         raise ParameterError(f"`rtol` must be in (0, 1); got {rtol!r}.")
-    method = check_choice("method", method, ("auto", "adams", "bdf"))
+    method = check_choice("method", method, ("auto", "adams", "bdf", "dopri5"))
     if stop_when is not None and not isinstance(stop_when, StopWhen):
         raise ParameterError(f"`stop_when` must be a StopWhen or None; got {type(stop_when).__name__}.")
     if method == "auto":
@@ -294,8 +296,8 @@ class _Run:
     def integrator(self, rhs, p_sym, grid, max_steps=500000):
         retry = max_steps == _RETRY_STEPS  # after a failure: interpreted (a one-off run would not repay the build)
         floor = _MIN_STEP[retry] if self.ratios is not None else 0.0
-        return _integrator(self.model, rhs, p_sym, grid, self.rtol, self.max_step, self.method, max_steps, floor,
-                           self.compiled and not retry)
+        method = "adams" if retry and self.method == "dopri5" else self.method  # dopri5's build would not pay off either
+        return _integrator(self.model, rhs, p_sym, grid, self.rtol, self.max_step, method, max_steps, floor, self.compiled and not retry)
 
     def guarded(self, rhs):
         """`rhs` with one row NaN outside the range, so that CVODES stops at the crossing. For BDF the row is one whose
