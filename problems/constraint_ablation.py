@@ -381,12 +381,12 @@ def reach_record(r: Reach) -> dict:
 
 
 def mpc_vs_lq(records: list[dict], scaled=()) -> list[dict]:
-    """Per aero maneuver (item 4 of issue 12): the MPC's largest final miss and cost against the saturated LQ law's; beyond_reach: in `scaled`."""
+    """Per aero maneuver (issue 12 item 4): the MPC's final miss and cost against the saturated LQ law's (an unfinished run has no miss)."""
     key = lambda q: (q["maneuver"], q["scale"], q["control"])  # noqa: E731
     lqs = {key(q): q for q in records if q["controller"] == "LQ saturated" and "metrics" in q}
     return [{"maneuver": r["maneuver"], "scale": r["scale"], "control": r["control"], "mpc_miss": case_miss(r), "lq_saturated_miss": case_miss(lq),
-             "mpc_not_worse": case_miss(r) <= case_miss(lq) * (1 + 1e-6), "mpc_cost": r["cost"], "lq_saturated_cost": lq["cost"],
-             "lq_saturated_completed": lq["completed"], "beyond_reach": r["scale"] == 1.0 and (r["maneuver"], r["control"]) in scaled}
+             "mpc_not_worse": case_miss(r) <= case_miss(lq) * (1 + 1e-6) or (r["completed"] and not lq["completed"]), "mpc_cost": r["cost"],
+             "lq_saturated_cost": lq["cost"], "lq_saturated_completed": lq["completed"], "beyond_reach": r["scale"] == 1.0 and (r["maneuver"], r["control"]) in scaled}
             for r in records if r["controller"] == "MPC limits+slack" and r["control_kind"] == "aero" and "metrics" in r and key(r) in lqs
             for lq in (lqs[key(r)],)]
 

@@ -203,3 +203,18 @@ def test_the_ablations_tvlqr_reference_leaves_a_replay_that_drifts_off_the_plan(
     x[1:] += 0.1 * np.ptp(res.x, axis=0)
     law, note = mod.tracking_law(s, replace(res, x=x), s.limits)
     assert law is not None and re.search(r"reference from the OCP's nodes \(the replay from x0: 0\.[01]\d* x an excursion", note), note
+
+
+def test_the_ablations_mpc_comparison_counts_a_tumbled_lq_run_as_no_final_miss():
+    # issue 12 item 4: the MPC misses by no more than the saturated LQ law; a law whose run did not finish (tumbled) has
+    # no final miss to compare with, so a finished MPC is not worse than it; a finished LQ run with a smaller miss is
+    mod = load("constraint_ablation")
+
+    def rec(controller, miss_deg, completed, scale=1.0):
+        return {"maneuver": "fast_2deg", "scale": scale, "control": "aero_20deg", "controller": controller, "control_kind": "aero",
+                "completed": completed, "cost": 1.0, "metrics": {"final_miss": {"theta_1": np.radians(miss_deg), "phi_1": 0.0}}}
+
+    rows = mod.mpc_vs_lq([rec("LQ saturated", 0.936, False), rec("MPC limits+slack", 0.948, True)], {("fast_2deg", "aero_20deg")})
+    assert rows[0]["mpc_not_worse"] and rows[0]["beyond_reach"] and not rows[0]["lq_saturated_completed"]
+    rows = mod.mpc_vs_lq([rec("LQ saturated", 0.936, True, 0.5), rec("MPC limits+slack", 0.948, True, 0.5)], {("fast_2deg", "aero_20deg")})
+    assert not rows[0]["mpc_not_worse"] and not rows[0]["beyond_reach"] and abs(rows[0]["mpc_miss"] - 0.948) < 1e-12
