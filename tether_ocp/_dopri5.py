@@ -63,7 +63,7 @@ static double err_norm(int n, const double* e, const double* z, const double* zn
 
 /* status: 0 done, 1 step budget, 2 step below the floor, 3 non-finite right-hand side, 4 out of memory */
 int dopri5_integrate(int n, const double* z0, const double* p, double t0, const double* tout, int nout, double rtol,
-                     double atol, double hmax, double hmin, long max_steps, double* zout, long* stats) {
+                     double atol, double hmax, double hmin, long long max_steps, double* zout, long long* stats) {
   casadi_int sz_arg, sz_res, sz_iw, sz_w;
   WNAME(&sz_arg, &sz_res, &sz_iw, &sz_w);
   const casadi_real** arg = malloc(sizeof(casadi_real*) * (sz_arg > 3 ? sz_arg : 3));
@@ -76,7 +76,7 @@ int dopri5_integrate(int n, const double* z0, const double* p, double t0, const 
   double *z = buf, *zn = buf + n, *k1 = buf + 2*n, *k2 = buf + 3*n, *k3 = buf + 4*n, *k4 = buf + 5*n, *k5 = buf + 6*n,
          *k6 = buf + 7*n, *k7 = buf + 8*n, *tmp = buf + 9*n, *e = buf + 10*n;
   int status = 0, rejected = 0;
-  long steps = 0, nf = 0, nrej = 0;
+  long long steps = 0, nf = 0, nrej = 0;
   double t = t0, h;
   for (int i = 0; i < n; i++) z[i] = z0[i];
   f_eval(&c, t, z, k1); nf++;
@@ -178,8 +178,8 @@ class Dopri5:
         dp = ctypes.POINTER(ctypes.c_double)
         st = self._fn(ctypes.c_int(self.n), z0.ctypes.data_as(dp), (pv if pv.size else np.zeros(1)).ctypes.data_as(dp),
                       ctypes.c_double(self.t0), self.tout.ctypes.data_as(dp), ctypes.c_int(self.tout.size), ctypes.c_double(self.rtol),
-                      ctypes.c_double(self.atol), ctypes.c_double(self.hmax), ctypes.c_double(self.hmin), ctypes.c_long(self.max_steps),
-                      out.ctypes.data_as(dp), stats.ctypes.data_as(ctypes.POINTER(ctypes.c_long)))
+                      ctypes.c_double(self.atol), ctypes.c_double(self.hmax), ctypes.c_double(self.hmin), ctypes.c_longlong(self.max_steps),
+                      out.ctypes.data_as(dp), stats.ctypes.data_as(ctypes.POINTER(ctypes.c_longlong)))
         self.last_stats = {"n_steps": int(stats[0]), "n_f": int(stats[1]), "n_rejected": int(stats[2])}
         if st != 0:
             raise RuntimeError(f"dopri5 failed: {_STATUS.get(st, f'status {st}')}")
