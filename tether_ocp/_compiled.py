@@ -24,10 +24,10 @@ from pathlib import Path
 
 import casadi as ca
 
-__all__: list[str] = []  # private: used by tether_ocp.simulation
+__all__: list[str] = []  # private: used by tether_ocp.simulation and tether_ocp._dopri5 (entry points: compiled, library)
 
 _FLAGS = ("-O1", "-shared", "-fPIC")
-_LOADED: dict[str, ca.Function] = {}  # this process's loaded libraries, by key
+_LOADED: dict[str, object] = {}  # this process's loaded libraries (a casadi.external or a ctypes.CDLL), by key
 _FAILED: set[str] = set()  # keys whose compilation failed in this process (not retried)
 _SEEN: dict[str, str] = {}  # a hash of each Function this process compiled (serialized, compiler, cache) -> its key
 
@@ -59,34 +59,44 @@ def compiler() -> str | None:
 def compiled(f: ca.Function) -> ca.Function | None:
     """`f` (an SX Function of numeric inputs) compiled to C with its Jacobian, loaded from the cache or built into
     it; None when there is no compiler or cache directory, or when compiling fails (the caller keeps `f`)."""
+    def code_of(f):
+        gen = ca.CodeGenerator(f"{f.name()}.c", {"with_header": False})
+        gen.add(f)
+        gen.add(f.jacobian())  # loaded by casadi.external as the Jacobian of `name` (its "jac_" + name symbol)
+        return gen.dump()
+
+    return library(f, f.name(), code_of, lambda lib: ca.external(f.name(), str(lib)))
+
+
+def library(f: ca.Function, prefix: str, code_of, load):
+    """The C code ``code_of(f)`` built into ``<cache>/<prefix>_<key>.so`` (key: a hash of the code, the compiler
+    command and the CasADi version; an existing library is reused) and loaded by ``load(path)``; remembered in
+    this process, failures too. None without a compiler or cache directory, or when building or loading fails.
+    :func:`compiled` and :mod:`tether_ocp._dopri5` use it."""
     cc, where = compiler(), cache_dir()
     if cc is None or where is None:
         return None
     # this process has seen the same Function before: its key without generating the code again (the serialized
     # Function takes 0.5 ms, the code and its Jacobian 8 ms: a fifth of a two-orbit simulation at n = 1)
-    seen = hashlib.sha256("\n".join([f.serialize(), cc, str(where)]).encode()).hexdigest()
+    seen = hashlib.sha256("\n".join([prefix, f.serialize(), cc, str(where)]).encode()).hexdigest()
     key = _SEEN.get(seen)
     if key in _LOADED:
         return _LOADED[key]
     if key in _FAILED:
         return None
-    name = f.name()
-    gen = ca.CodeGenerator(f"{name}.c", {"with_header": False})
-    gen.add(f)
-    gen.add(f.jacobian())  # loaded by casadi.external as the Jacobian of `name` (its "jac_" + name symbol)
-    code = gen.dump()
+    code = code_of(f)
     key = _SEEN[seen] = hashlib.sha256("\n".join([code, cc, *_FLAGS, ca.__version__]).encode()).hexdigest()[:24]
     if key in _LOADED:
         return _LOADED[key]
     if key in _FAILED:
         return None
-    lib = where / f"{name}_{key}.so"
+    lib = where / f"{prefix}_{key}.so"
     if not lib.exists() and not _build(code, lib, cc):
         _FAILED.add(key)
         return None
     try:
-        out = ca.external(name, str(lib))
-    except RuntimeError:
+        out = load(lib)
+    except (RuntimeError, OSError):
         _FAILED.add(key)
         return None
     _LOADED[key] = out

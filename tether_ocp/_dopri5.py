@@ -21,7 +21,6 @@ cached like :mod:`tether_ocp._compiled`; without a C compiler :func:`integrator`
 from __future__ import annotations
 
 import ctypes
-import hashlib
 import os
 
 import casadi as ca
@@ -152,8 +151,6 @@ done:
 
 _STATUS = {1: "the step budget ran out", 2: "the step fell below its floor", 3: "the right-hand side was not finite",
            4: "out of memory"}
-_LIBS: dict[str, ctypes.CDLL] = {}  # loaded libraries, by key
-_SEEN: dict[str, str] = {}  # a hash of each Function seen (serialized, compiler, cache) -> its key
 
 
 class Dopri5:
@@ -187,29 +184,19 @@ class Dopri5:
 
 
 def _library(f: ca.Function):
-    """The compiled library of the stepper around `f` (built once per expression, cached on disk), or None."""
-    cc, where = _compiled.compiler(), _compiled.cache_dir()
-    if cc is None or where is None:
-        return None
-    seen = hashlib.sha256("\n".join([f.serialize(), cc, str(where)]).encode()).hexdigest()
-    if _SEEN.get(seen) in _LIBS:  # this process has built or loaded it: no code generation again
-        return _LIBS[_SEEN[seen]]
-    gen = ca.CodeGenerator("dopri5_ode.c", {"with_header": False})
-    gen.add(f)
-    code = gen.dump() + "\n#define FNAME " + f.name() + "\n#define WNAME " + f.name() + "_work\n" + _DRIVER
-    key = _SEEN[seen] = hashlib.sha256("\n".join([code, cc, *_compiled._FLAGS, ca.__version__]).encode()).hexdigest()[:24]
-    if key in _LIBS:
-        return _LIBS[key]
-    lib = where / f"dopri5_{key}.so"
-    if not lib.exists() and not _compiled._build(code, lib, cc):
-        return None
-    try:
-        loaded = ctypes.CDLL(os.fspath(lib))
-    except OSError:
-        return None
-    loaded.dopri5_integrate.restype = ctypes.c_int
-    _LIBS[key] = loaded
-    return loaded
+    """The compiled library of the stepper around `f` (:func:`tether_ocp._compiled.library`: built once per expression,
+    cached on disk, remembered in the process), or None."""
+    def code_of(f):
+        gen = ca.CodeGenerator("dopri5_ode.c", {"with_header": False})
+        gen.add(f)
+        return gen.dump() + "\n#define FNAME " + f.name() + "\n#define WNAME " + f.name() + "_work\n" + _DRIVER
+
+    def load(path):
+        lib = ctypes.CDLL(os.fspath(path))
+        lib.dopri5_integrate.restype = ctypes.c_int
+        return lib
+
+    return _compiled.library(f, "dopri5", code_of, load)
 
 
 def integrator(t, z, p, ode, grid, rtol: float, atol: float, max_step=None, max_steps: int = 500000, min_step: float = 0.0):
