@@ -3,7 +3,7 @@
 In: the six aero cases of the constraint-ablation study (maneuver_1, maneuver_2, fast_2deg at +-10 and +-20 deg).
 Out: a printed table and one dict per case. Flown on the *nonlinear* model, u = u_eq - K (x - x_eq) + c sampled
 every 2 s (K: the sampled LQR of Bryson's weights on attitude and body rates, the index's on the tether states),
-with the correction c held over 30 blocks per maneuver (block = t_f / 30: 66.7 s, 100 s, 33.3 s), terminal weight 2 x S_f, bounds on the
+with the correction c held over 30 blocks per maneuver (block = t_f / 30: 66.7 s, 100 s, 33.3 s), terminal weight 2 x S_f with 5 x more on theta_1 and phi_1, bounds on the
 total input at every block start, OSQP at the defaults (eps 1e-5, polishing): the setup of
 problems/constraint_ablation.py ``fly_mpc``. Per QP step: thread CPU time (median, p95; the least of R identical
 runs, which the deterministic settings make identical) and the applied input's error against the same QP solved
@@ -23,6 +23,7 @@ PRE_QUICK = (("maneuver_1", 10.0), ("fast_2deg", 10.0))
 PRE_MANEUVERS = {"maneuver_1": (1.0, 2000.0), "maneuver_2": (2.0, 3000.0), "fast_2deg": (2.0, 1000.0)}  # deg, t_f s
 PRE_DT, PRE_BLOCKS, PRE_TIME_TARGET = 2.0, 30, 5e-3
 PRE_TERMINAL_SCALE = 2.0  # the MPC's terminal weight / S_f, the ablation's (Config.mpc_terminal_scale); the index keeps S_f
+PRE_TARGET_SCALE = 5.0  # and x this more on the target states theta_1, phi_1 (Config.mpc_target_scale)
 
 
 def _pre_setup(maneuver: str, limit_deg: float):
@@ -63,7 +64,8 @@ def prestabilised_case(maneuver: str, limit_deg: float, repeats: int) -> dict:
 
     model, eq, lin, Q, R, S_f, z_f, t_f, limits, x_min, inner_weights = _pre_setup(maneuver, limit_deg)
     block = int(round(t_f / PRE_DT / PRE_BLOCKS))
-    make = lambda **kw: PrestabilisedMPC(lin, Q, R, PRE_TERMINAL_SCALE * S_f, z_f, eq, t_f, PRE_DT, limits, x_min, block=block,
+    w = np.where(z_f != 0.0, np.sqrt(PRE_TARGET_SCALE), 1.0)  # the target states' rows and columns
+    make = lambda **kw: PrestabilisedMPC(lin, Q, R, PRE_TERMINAL_SCALE * w[:, None] * S_f * w[None, :], z_f, eq, t_f, PRE_DT, limits, x_min, block=block,
                                          inner_weights=inner_weights, **kw)
     mpc, ref, err = make(), make(eps_abs=1e-10, eps_rel=1e-10, polish=True, max_iter=200_000), []
     solve = mpc._solve_block

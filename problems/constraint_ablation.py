@@ -35,7 +35,7 @@ from tether_ocp.sweep import run_cases
 from tether_ocp.tvlqr import tvlqr
 from tether_ocp.weights import TERMINAL_LIMITS, maneuver_weights, max_control_vector, max_state_vector
 
-NAME, VERSION = "constraint_ablation", 4
+NAME, VERSION = "constraint_ablation", 5
 DEG = np.degrees(1.0)
 #: maneuver -> (state changes, duration s, the control sets flown)
 MANEUVERS = {
@@ -78,6 +78,7 @@ class Config:
     mpc_blocks: int = 30  # correction blocks per maneuver (the correction is held over t_f / 30)
     # the MPC's terminal weight / S_f: at 1 x its miss is 4-12 % above the saturated LQ law's, at 2 x half of it (cost +0.3-1.3 %)
     mpc_terminal_scale: float = 2.0
+    mpc_target_scale: float = 5.0  # x more on the target states (README, ablation: at 1 fast +-10 deg misses 1.457 deg, LQ saturated 1.451; at 5 1.430)
     dt_output: float = 0.25  # the closed loop's samples: the cost's trapezoid (maneuver 2, OCP unconstrained: 355 at 5 s, 324 at 1 s, 319 at 0.25 s)
     reach_maneuver: str = "fast_2deg"  # the maneuver the reachability search scales (aero control sets only)
     reach_target: float = 2.0  # the reachability OCP's theta_1 target, x the maneuver's change (beyond reach)
@@ -93,7 +94,7 @@ class Case:
     """One controller on one maneuver (scaled by `scale`) and control set, with the discretization it uses."""
     maneuver: str; control: str; controller: str; scale: float  # noqa: E702 (the case, one line per topic)
     N: int; ocp_integrator: str; ocp_degree: int; ocp_substeps: int; ocp_max_iter: int  # noqa: E702
-    mpc_dt: float; mpc_blocks: int; dt_output: float; mpc_terminal_scale: float  # noqa: E702
+    mpc_dt: float; mpc_blocks: int; dt_output: float; mpc_terminal_scale: float; mpc_target_scale: float  # noqa: E702
 
 
 @dataclass(frozen=True)
@@ -112,7 +113,7 @@ def run(cfg: Config = Config(), options: SweepOptions = SweepOptions()) -> Summa
     reach_records = [r for r in reached.records if "error_type" not in r]
     scales = {(r["maneuver"], r["control"]): r["flown_scale"] for r in reach_records if 0.0 < r["flown_scale"] < 1.0}
     cases = [Case(mv, ck, ct, 1.0, mpc_dt=cfg.mpc_dt, mpc_blocks=cfg.mpc_blocks, dt_output=cfg.dt_output,
-                  mpc_terminal_scale=cfg.mpc_terminal_scale, **knobs)
+                  mpc_terminal_scale=cfg.mpc_terminal_scale, mpc_target_scale=cfg.mpc_target_scale, **knobs)
              for mv in cfg.maneuvers for ck in cfg.controls if ck in MANEUVERS[mv][2] for ct in cfg.controllers]
     cases += [replace(c, scale=scales[(c.maneuver, c.control)]) for c in cases if (c.maneuver, c.control) in scales]
     # beyond reach, the OCPs without the alpha-beta bound head for alpha ~ 90 deg (~20 min each); the bounded one is flown
@@ -301,8 +302,7 @@ def tracking_law(s: Setup, res, limits):
     return (law, note) if law.success else (None, f"the TVLQR along the plan failed: {law.message}")
 
 
-def defect_summary(s: Setup, d: dict) -> dict:
-    """The worst one-interval defects (`interval_defects`, shares of each state's excursion): attitude, rates, tether."""
+def defect_summary(s: Setup, d: dict) -> dict:  # the worst one-interval defects (shares of each state's excursion): attitude, rates, tether
     return {g: float(max(d[n] for n in names)) for g, names in DEFECT_GROUPS.items()}
 
 
@@ -328,8 +328,9 @@ def mpc_law(s: Setup, case, limits, slack: bool):
     att = [s.model.state_names.index(n) for n in ("Phi", "Theta", "Psi", "p", "q", "r")]
     Q_inner[att, att] = s.Qb[att, att]
     block = max(1, int(round(s.t_f / case.mpc_dt / case.mpc_blocks)))
-    return PrestabilisedMPC(s.lin, s.Q, s.R, case.mpc_terminal_scale * s.S_f, s.z_f, s.eq, s.t_f, case.mpc_dt, limits, x_min,
-                            block=block, inner_weights=(Q_inner, s.R))
+    w = np.where(np.isin(s.model.state_names, list(s.changes)), np.sqrt(case.mpc_target_scale), 1.0)  # the target states' rows and columns
+    return PrestabilisedMPC(s.lin, s.Q, s.R, case.mpc_terminal_scale * w[:, None] * s.S_f * w[None, :], s.z_f, s.eq, s.t_f, case.mpc_dt,
+                            limits, x_min, block=block, inner_weights=(Q_inner, s.R))
 
 
 def metrics(s: Setup, traj) -> dict:
@@ -391,8 +392,7 @@ def mpc_vs_lq(records: list[dict], scaled=()) -> list[dict]:
             for lq in (lqs[key(r)],)]
 
 
-def case_miss(c) -> float:
-    """The largest final miss of a case over its target states: deg for angles, m for the stretch."""
+def case_miss(c) -> float:  # the largest final miss of a case over its target states: deg for angles, m for the stretch
     return max(abs(np.degrees(v)) if k != "eps_1" else abs(v) for k, v in c["metrics"]["final_miss"].items())
 
 

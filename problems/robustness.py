@@ -50,7 +50,7 @@ from tether_ocp.perturbations import PAPER_STATION_KEEPING  # noqa: E402
 from tether_ocp.studies import Summary, SweepOptions, main  # noqa: E402
 from tether_ocp.sweep import failed_cases, run_cases  # noqa: E402
 
-NAME, VERSION = "robustness", 3
+NAME, VERSION = "robustness", 4
 MANEUVER, CONTROL = "maneuver_1", "aero_10deg"
 #: controller -> (kind, control, claims eps >= 0)
 CONTROLLERS = {"SK aero LQR": ("sk", "aero", False), "SK reaction LQR": ("sk", "thrust", False),
@@ -106,6 +106,7 @@ class Config:
     mpc_dt: float = 2.0
     mpc_blocks: int = 30
     mpc_terminal_scale: float = 2.0  # the ablation's MPC: terminal weight 2 x S_f (see constraint_ablation.Config)
+    mpc_target_scale: float = 5.0  # and 5 x more on the target states (constraint_ablation.Config)
     dt_output: float = 5.0
     maneuver_impulse_scale: float = 0.01  # maneuver 1 starts from this share of the drawn impulse (the full one drifts theta_1 by ~10 deg in 2000 s)
 
@@ -130,6 +131,7 @@ class Case:
     mpc_dt: float
     mpc_blocks: int
     mpc_terminal_scale: float
+    mpc_target_scale: float
     dt_output: float
     maneuver_impulse_scale: float
 
@@ -155,7 +157,7 @@ def draw_samples(cfg: Config) -> list[dict[str, float]]:
 
 def study_cases(cfg: Config) -> list[Case]:
     knobs = {k: getattr(cfg, k) for k in ("orbits", "sk_dt_output", "N", "ocp_integrator", "ocp_degree", "ocp_substeps", "ocp_max_iter",
-                                          "mpc_dt", "mpc_blocks", "mpc_terminal_scale", "dt_output", "maneuver_impulse_scale")}
+                                          "mpc_dt", "mpc_blocks", "mpc_terminal_scale", "mpc_target_scale", "dt_output", "maneuver_impulse_scale")}
     samples = draw_samples(cfg)
     # sample-major: a run cut short has the same samples done for every controller
     return [Case(c, i, tuple(s.items()), **knobs) for i, s in enumerate(samples) for c in cfg.controllers

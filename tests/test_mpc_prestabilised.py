@@ -9,10 +9,11 @@ import numpy as np
 import pytest
 
 from bad_input_table import n1
-from tether_ocp import ActuatorLimits, lqr, simulate
+from tether_ocp import ActuatorLimits, build_model, find_equilibrium, linearize, lqr, paper_1994, simulate
 from tether_ocp.discretize import discretize_zoh
 from tether_ocp.errors import ControlDesignError
 from tether_ocp.linearization import LinearSystem
+from tether_ocp import prestabilised_mpc
 from tether_ocp.prestabilised_mpc import PrestabilisedMPC, sampled_lqr_gain, shrinking_blocks
 from tether_ocp.shrinking_mpc import ShrinkingHorizonMPC
 from tether_ocp.weights import TERMINAL_LIMITS, maneuver_weights
@@ -147,6 +148,41 @@ def test_aero_closed_loop_repeats_bit_for_bit():
     assert [s.iterations for s in mpc1.steps] == [s.iterations for s in mpc2.steps]
     assert np.all(np.abs(first.u_commanded) <= limits.u_max + 1e-15)  # the MPC itself respects the limits
     assert np.abs(first.u_commanded).max() == pytest.approx(np.radians(10.0)), "the run should saturate"
+
+
+def test_first_qp_starts_from_the_nominal_plan(monkeypatch):
+    """The first QP of a flight is warm-started from the nominal plan (solved at 1e-9 by the constructor). On the
+    ablation's fast 2 deg maneuver at +-10 deg (massless tether, terminal weight 2 x S_f, target states 5 x more)
+    a cold start at the flight's 1e-5 leaves the first input more than 1 % of the bound range off the exact QP's
+    (measured 10.3 %); from the nominal plan it is within 0.01 %, from x_eq and from a perturbed state, and again
+    after a reset that follows a flight (OSQP's own last iterate is then another block's)."""
+    model = build_model(paper_1994(), 1, "aero", tether_mass="none")
+    eq = find_equilibrium(model)
+    lin = linearize(model, eq)
+    Qb, R, S_f = maneuver_weights(model, eq.x, TERMINAL_LIMITS)
+    target = np.isin(model.state_names, ["theta_1", "phi_1"])
+    z_f = np.where(target, np.radians(2.0), 0.0)
+    w = np.where(target, np.sqrt(5.0), 1.0)
+    x_min = np.where(np.isin(np.arange(model.nx), model.idx_eps_all), 0.0, -np.inf)
+    Q_inner = 1e-3 * Qb
+    att = [model.state_names.index(s) for s in ("Phi", "Theta", "Psi", "p", "q", "r")]
+    Q_inner[att, att] = Qb[att, att]
+    limits = ActuatorLimits.symmetric(np.radians([10.0] * 3))
+    make = lambda **kw: PrestabilisedMPC(lin, 1e-3 * Qb, R, 2.0 * w[:, None] * S_f * w[None, :], z_f, eq, 1000.0, 2.0, limits,  # noqa: E731
+                                         x_min, block=17, inner_weights=(Q_inner, R), **kw)
+    span = 2 * np.radians(10.0)
+    for dtheta in (0.0, 5.0):
+        x0 = eq.x.copy()
+        x0[model.state_names.index("Theta")] += np.radians(dtheta)
+        mpc, u_exact = make(), make(**ACCURATE)(0.0, x0)
+        u = mpc(0.0, x0)
+        assert np.max(np.abs(u - u_exact)) <= 1e-4 * span, (dtheta, np.degrees(u), np.degrees(u_exact))
+        mpc(34.0, x0 + 0.1 * (lin.A @ (x0 - eq.x)))  # a second block, then a new flight
+        mpc.reset()
+        assert np.array_equal(mpc(0.0, x0), u)
+    monkeypatch.setattr(prestabilised_mpc, "_NOMINAL_EPS", 1e-5)  # the nominal solve as cold as the flight's
+    monkeypatch.setattr(prestabilised_mpc, "_NOMINAL_MAX_ITER", 10_000)
+    assert np.max(np.abs(make()(0.0, eq.x) - make(**ACCURATE)(0.0, eq.x))) > 1e-2 * span
 
 
 def test_osqp_settings_are_not_timing_dependent():

@@ -194,7 +194,7 @@ def test_the_ablations_tvlqr_reference_leaves_a_replay_that_drifts_off_the_plan(
 
     mod = load("constraint_ablation")
     s = mod.setup("radial_reel_in", "thrust_200N")
-    knobs = mod.Case("radial_reel_in", "thrust_200N", "OCP limits+slack", 1.0, 20, "radau", 3, 2, 300, 2.0, 30, 0.25, 2.0)
+    knobs = mod.Case("radial_reel_in", "thrust_200N", "OCP limits+slack", 1.0, 20, "radau", 3, 2, 300, 2.0, 30, 0.25, 2.0, 5.0)
     res = solve_ocp(s.model, mod.ocp_spec(s, knobs, mod.ocp_constraints(s, True, True, False), warm=mod.warm_start(s, knobs, True)))
     assert res.success, res.message
     law, note = mod.tracking_law(s, res, s.limits)
@@ -203,6 +203,26 @@ def test_the_ablations_tvlqr_reference_leaves_a_replay_that_drifts_off_the_plan(
     x[1:] += 0.1 * np.ptp(res.x, axis=0)
     law, note = mod.tracking_law(s, replace(res, x=x), s.limits)
     assert law is not None and re.search(r"reference from the OCP's nodes \(the replay from x0: 0\.[01]\d* x an excursion", note), note
+
+
+def test_the_ablations_mpc_misses_no_more_than_the_saturated_lq_law_beyond_reach():
+    # issue 12 item 4 on its hardest case: the fast maneuver at +-10 deg, beyond reach (0.28 of its 2 deg is reachable within
+    # the alpha-beta bound). With the index's S_f (x2) on every state the MPC missed 1.457 deg against the saturated LQ
+    # law's 1.451 (S_f's end attitude and rates hold it back); with the target states weighted 5 x more it misses less.
+    # Both flown on the nonlinear model (~2 s)
+    from dataclasses import replace
+
+    mod = load("constraint_ablation")
+    cfg = mod.Config()
+    knobs = {k: getattr(cfg, k) for k in ("N", "ocp_integrator", "ocp_degree", "ocp_substeps", "ocp_max_iter", "mpc_dt", "mpc_blocks",
+                                          "dt_output", "mpc_terminal_scale", "mpc_target_scale")}
+    case = mod.Case("fast_2deg", "aero_10deg", "MPC limits+slack", 1.0, **knobs)
+    mpc, lq = mod.case_record(case), mod.case_record(replace(case, controller="LQ saturated"))
+    assert mpc["completed"] and lq["completed"] and not mpc["success"] and "missed theta_1" in mpc["message"]
+    assert mpc["metrics"]["max_limit_share"] <= 1 + 1e-9 and mpc["metrics"]["min_eps_m"] > 0
+    assert 1.40 < mod.case_miss(mpc) < mod.case_miss(lq) < 1.46, (mod.case_miss(mpc), mod.case_miss(lq))
+    unweighted = mod.case_record(replace(case, mpc_target_scale=1.0))  # the former weight: worse than the LQ law here
+    assert mod.case_miss(unweighted) > mod.case_miss(lq)
 
 
 def test_the_ablations_mpc_comparison_counts_a_tumbled_lq_run_as_no_final_miss():

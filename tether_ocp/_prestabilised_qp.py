@@ -254,6 +254,32 @@ class BlockQP:
         ok = res.info.status_val == _OSQP_SOLVED
         return (res.x, res.y, res.info, ok) if ok else (None, None, res.info, False)
 
+    def solve_accurately(self, j: int, dx0: np.ndarray, eps: float, max_iter: int):
+        """:meth:`solve` from a cold start at tolerance `eps` and iteration limit `max_iter`; the settings are restored after.
+
+        Parameters
+        ----------
+        j : int
+            Current block (0..N−1).
+        dx0 : ndarray, shape (n,)
+            State deviation ``x − x_eq`` (SI).
+        eps : float
+            Absolute and relative tolerance of this solve.
+        max_iter : int
+            Iteration limit of this solve.
+
+        Returns
+        -------
+        tuple
+            As :meth:`solve`.
+        """
+        keep = {k: getattr(self.solver.settings, k) for k in ("eps_abs", "eps_rel", "max_iter")}
+        self.solver.update_settings(eps_abs=eps, eps_rel=eps, max_iter=max_iter)
+        try:
+            return self.solve(j, dx0, None)
+        finally:
+            self.solver.update_settings(**keep)
+
     def block_slice(self, i: int) -> tuple[slice, slice]:
         """Slices of ``x̃_i`` and ``c̃_i`` in the primal vector.
 

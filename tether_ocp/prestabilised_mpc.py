@@ -65,6 +65,12 @@ if TYPE_CHECKING:
 
 __all__ = ["PrestabilisedMPC", "sampled_lqr_gain", "shrinking_blocks"]
 
+# The nominal plan (the whole maneuver's QP from x_eq), solved once in the constructor at this tolerance, warm-starts the
+# first QP of a flight (no earlier plan). Measured on the fast 2 deg maneuver at +-10 deg with the ablation's terminal
+# weight (target states x5 on 2 x S_f): from a cold start OSQP at 1e-5 stops after 90 iterations with the first input
+# 10.3 % of the bound range off the exact QP's (its polish fails); every later, warm-started QP is within 0.01 %.
+_NOMINAL_EPS, _NOMINAL_MAX_ITER = 1e-9, 200_000
+
 
 def sampled_lqr_gain(A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike, dt: float) -> np.ndarray:
     """The LQR gain of the sampled loop: ``δu_k = −K δx_k`` held over `dt`, optimal for ``∫ δxᵀQδx + δuᵀRδu dt``.
@@ -119,7 +125,8 @@ class PrestabilisedMPC:
     from the whole maneuver's QP (assembled once; see ``tether_ocp._prestabilised_qp``), warm-started
     from the previous solution without its first block (the nominal optimum, by the principle of
     optimality) and solved; its first correction ``c_j`` is then applied with the inner gain at every
-    sample of the block.
+    sample of the block. The first QP of a flight is warm-started from the nominal plan, the QP from
+    ``x_eq`` solved once in the constructor at tolerance 1e-9.
 
     Parameters
     ----------
@@ -204,7 +211,8 @@ class PrestabilisedMPC:
         Thread CPU time (s) of every QP step (``solve_time`` is wall clock); on a shared machine the
         CPU time is the better measure of the step's own cost.
     setup_time : float
-        Time (s) of assembling the whole maneuver's QP and its one OSQP setup (in the constructor).
+        Time (s) of assembling the whole maneuver's QP, its one OSQP setup and the accurate solve of its
+        nominal plan (in the constructor).
 
     Notes
     -----
@@ -280,6 +288,8 @@ class PrestabilisedMPC:
         t0 = time.perf_counter()
         self._qp = BlockQP(blocks, S_f, self.z_f, (self.u_min - self.u_eq, self.u_max - self.u_eq), self.x_min - self.x_eq,
                            D, S, opts)
+        w, y, _, ok = self._qp.solve_accurately(0, np.zeros(n), _NOMINAL_EPS, _NOMINAL_MAX_ITER)
+        self._nominal = (w, y) if ok else None
         self.setup_time = time.perf_counter() - t0
         self.reset()
 
@@ -317,7 +327,7 @@ class PrestabilisedMPC:
         """Solve the QP of blocks j.. from `x` and set the correction of block j."""
         t0, c0 = time.perf_counter(), time.thread_time()
         qp, n, m = self._qp, self.x_eq.size, self.u_eq.size
-        warm = None
+        warm = self._nominal if self._last is None else None  # the first QP: from the nominal plan (module notes)
         if self._last is not None and self._last[0] == j - 1:  # the last plan without its first block
             _, w, y = self._last
             w = w.copy()
