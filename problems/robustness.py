@@ -258,7 +258,8 @@ def peak_u(control: str, du) -> float:
 def ocp_law(N: int, integrator: str, degree: int, substeps: int, max_iter: int):
     """The ablation's "OCP limits+slack" plan on the nominal model and its TVLQR, once per worker: (law or None, solver info)."""
     s = ablation.setup(MANEUVER, CONTROL)
-    knobs = ablation.Case(MANEUVER, CONTROL, "OCP limits+slack", 1.0, N, integrator, degree, substeps, max_iter, 0.0, 0, 0.0, 0.0)
+    knobs = ablation.Case(MANEUVER, CONTROL, "OCP limits+slack", 1.0, N, integrator, degree, substeps, max_iter, mpc_dt=0.0, mpc_blocks=0,
+                           dt_output=0.0, mpc_terminal_scale=0.0, mpc_target_scale=0.0)  # the MPC knobs are not used
     spec = ablation.ocp_spec(s, knobs, ablation.ocp_constraints(s, True, True, False), warm=ablation.warm_start(s, knobs, True))
     res = solve_ocp(s.model, spec)
     info = {"success": res.success, "status": res.status, "message": res.message, "iterations": res.iterations}

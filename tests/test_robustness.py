@@ -76,6 +76,23 @@ def test_maneuver_case_nominal_truth_meets_the_target():
     assert rec["miss"] < 0.1 and rec["peak_u"] == pytest.approx(10.0)
 
 
+def test_mpc_case_nominal_truth_meets_the_target():
+    # the ablation's pre-stabilised MPC (its terminal weight with the target states 5 x more) on the nominal truth (a 1 %
+    # impulse) meets maneuver 1 within the limits and eps >= 0 (the ablation flies it from the equilibrium with a 0.005 deg miss)
+    case = R.study_cases(R.Config(n_samples=1))[0]
+    case = replace(case, controller="M1 MPC", values=tuple(NOMINAL.items()))
+    rec = R.case_record(case)
+    assert rec["completed"] and rec["success"], rec["message"]
+    assert rec["miss"] < 0.1 and rec["peak_u"] <= 10.0 + 1e-9 and rec["min_eps_m"] > 0.0
+
+
+def test_ocp_law_builds_the_ablations_case():
+    # the robustness OCP law reuses the ablation's Case and spec: a field added there must be given here (a missing one
+    # failed all 200 OCP samples of a full run with a TypeError). A coarse, short solve is enough to reach the spec
+    law, info = R.ocp_law(4, "radau", 3, 1, 3)
+    assert set(info) >= {"success", "status", "message", "iterations"} and info["iterations"] <= 3
+
+
 @pytest.mark.slow
 def test_ocp_tvlqr_case_nominal_truth_meets_the_target():
     # the ablation's "OCP limits+slack" plan of maneuver 1 at +-10 deg, flown by its TVLQR on the nominal truth (a 1 %
