@@ -187,8 +187,8 @@ class PrestabilisedMPC:
         away from the accurate QP's (1e-6: 3.5 %; the terminal weight dominates the relative
         residuals); with polishing and the index's S_f as terminal weight, at 1e-4 within 1.9 % (fast
         maneuver at +-20 deg; 0.45 % at +-10 deg), at the default 1e-5 within 0.07 %; with the ablation's
-        2 x S_f at 1e-5 within 0.001 %, 18-58 iterations (median), median step 1.1-2.1 ms on the 2-core
-        machine (bench/mpc.py).
+        terminal weight (2 x S_f, target states 5 x more) at 1e-5 within 0.0005 %, the first QP from the
+        nominal plan, 18-51 iterations (median), median step 1.8-3.1 ms on the 2-core machine (bench/mpc.py).
     max_iter : int
         OSQP iteration limit per solve.
 
