@@ -61,11 +61,12 @@ def prestabilised_case(maneuver: str, limit_deg: float, repeats: int) -> dict:
     """One aero case: the pre-stabilised MPC with its accuracy reference, timing repeats, and the saturated LQ law."""
     from tether_ocp import TimeVaryingFeedback, finite_horizon_lq, simulate
     from tether_ocp.prestabilised_mpc import PrestabilisedMPC
+    from tether_ocp.weights import target_weighted
 
     model, eq, lin, Q, R, S_f, z_f, t_f, limits, x_min, inner_weights = _pre_setup(maneuver, limit_deg)
     block = int(round(t_f / PRE_DT / PRE_BLOCKS))
-    w = np.where(z_f != 0.0, np.sqrt(PRE_TARGET_SCALE), 1.0)  # the target states' rows and columns
-    make = lambda **kw: PrestabilisedMPC(lin, Q, R, PRE_TERMINAL_SCALE * w[:, None] * S_f * w[None, :], z_f, eq, t_f, PRE_DT, limits, x_min, block=block,
+    S_mpc = PRE_TERMINAL_SCALE * target_weighted(S_f, z_f != 0.0, PRE_TARGET_SCALE)
+    make = lambda **kw: PrestabilisedMPC(lin, Q, R, S_mpc, z_f, eq, t_f, PRE_DT, limits, x_min, block=block,
                                          inner_weights=inner_weights, **kw)
     mpc, ref, err = make(), make(eps_abs=1e-10, eps_rel=1e-10, polish=True, max_iter=200_000), []
     solve = mpc._solve_block

@@ -33,7 +33,7 @@ from tether_ocp.prestabilised_mpc import PrestabilisedMPC
 from tether_ocp.studies import Summary, SweepOptions, main
 from tether_ocp.sweep import run_cases
 from tether_ocp.tvlqr import tvlqr
-from tether_ocp.weights import TERMINAL_LIMITS, maneuver_weights, max_control_vector, max_state_vector
+from tether_ocp.weights import TERMINAL_LIMITS, maneuver_weights, max_control_vector, max_state_vector, target_weighted
 
 NAME, VERSION = "constraint_ablation", 5
 DEG = np.degrees(1.0)
@@ -328,9 +328,8 @@ def mpc_law(s: Setup, case, limits, slack: bool):
     att = [s.model.state_names.index(n) for n in ("Phi", "Theta", "Psi", "p", "q", "r")]
     Q_inner[att, att] = s.Qb[att, att]
     block = max(1, int(round(s.t_f / case.mpc_dt / case.mpc_blocks)))
-    w = np.where(np.isin(s.model.state_names, list(s.changes)), np.sqrt(case.mpc_target_scale), 1.0)  # the target states' rows and columns
-    return PrestabilisedMPC(s.lin, s.Q, s.R, case.mpc_terminal_scale * w[:, None] * s.S_f * w[None, :], s.z_f, s.eq, s.t_f, case.mpc_dt,
-                            limits, x_min, block=block, inner_weights=(Q_inner, s.R))
+    S_f = case.mpc_terminal_scale * target_weighted(s.S_f, np.isin(s.model.state_names, list(s.changes)), case.mpc_target_scale)
+    return PrestabilisedMPC(s.lin, s.Q, s.R, S_f, s.z_f, s.eq, s.t_f, case.mpc_dt, limits, x_min, block=block, inner_weights=(Q_inner, s.R))
 
 
 def metrics(s: Setup, traj) -> dict:

@@ -12,6 +12,7 @@ from tether_ocp.linearization import LinearSystem
 from tether_ocp.mpc import LinearMPC
 from tether_ocp.ocp import ControlBounds, OCPOptions, OCPSpec, TensionBounds, TerminalTarget, TetherSlack, solve_ocp
 from tether_ocp.shrinking_mpc import ShrinkingHorizonMPC
+from tether_ocp.weights import target_weighted
 
 NAN, INF = float("nan"), float("inf")
 I2, I1 = np.eye(2), np.eye(1)
@@ -75,6 +76,14 @@ ROWS = [
     Row("bryson", "negative bound", lambda: bryson([1.0], [-1.0]), ParameterError, r"`max_control` entries must be positive"),
     Row("bryson", "infinite control bound", lambda: bryson([1.0], [INF]), ParameterError, r"`max_control` entries must be positive and finite"),
     Row("bryson", "string bound", lambda: bryson("1", [1.0]), ParameterError, r"`max_state`"),
+    Row("target_weighted", "non-square S", lambda: target_weighted(np.ones((2, 3)), np.array([True, False]), 5.0), ShapeError,
+        r"`S` must be square; got shape \(2, 3\)"),
+    Row("target_weighted", "target of the wrong length", lambda: target_weighted(I2, np.array([True]), 5.0), ShapeError,
+        r"`target` must be a boolean array of shape \(2,\); got bool of shape \(1,\)"),
+    Row("target_weighted", "target not boolean", lambda: target_weighted(I2, np.array([1, 0]), 5.0), ShapeError,
+        r"`target` must be a boolean array of shape \(2,\); got int64"),
+    Row("target_weighted", "negative scale", lambda: target_weighted(I2, np.array([True, False]), -1.0), ParameterError,
+        r"`scale` must be a positive finite number; got -1.0"),
     Row("bryson", "2-D bounds", lambda: bryson(np.ones((2, 2)), [1.0]), ShapeError, r"`max_state` must be a non-empty 1-D"),
     # finite_horizon_lq
     Row("finite_horizon_lq", "NaN t_f", _fh(t_f=NAN), ParameterError, r"`t_f`"),

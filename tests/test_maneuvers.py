@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from tether_ocp import ParameterError, TimeVaryingFeedback, bryson, find_equilibrium, finite_horizon_lq, linearize, simulate
-from tether_ocp.weights import StateLimits, max_control_vector, max_state_vector
+from tether_ocp.weights import StateLimits, max_control_vector, max_state_vector, target_weighted
 
 from conftest import model_and_equilibrium
 
@@ -54,3 +54,19 @@ def test_hold_trim_needs_a_steady_force_and_aero_needs_large_alpha():
     trim_a = find_equilibrium(ma, held=held, controls="free", x0=eqa.x)
     assert trim_a.success
     assert abs(ma.evaluate_outputs(trim_a.x, trim_a.u)["alpha"]) > np.radians(30.0)
+
+
+def test_target_weighted_scales_the_targets_quadratic_form_and_keeps_the_rest():
+    # the ablation MPC's terminal weight: a deviation of the target states alone costs `scale` x more, one of the
+    # other states alone the same, and the result is W S W with W = diag(sqrt(scale) on the targets) as a matrix product
+    rng = np.random.default_rng(3)
+    G = rng.standard_normal((5, 5))
+    S, target = G @ G.T, np.array([True, False, True, False, False])
+    Sw = target_weighted(S, target, 5.0)
+    np.testing.assert_allclose(Sw, np.diag(np.where(target, 5.0 ** 0.5, 1.0)) @ S @ np.diag(np.where(target, 5.0 ** 0.5, 1.0)), rtol=1e-14)
+    x = rng.standard_normal(5)
+    xt, xo = np.where(target, x, 0.0), np.where(target, 0.0, x)
+    assert xt @ Sw @ xt == pytest.approx(5.0 * (xt @ S @ xt), rel=1e-13)
+    assert xo @ Sw @ xo == pytest.approx(xo @ S @ xo, rel=1e-13)
+    np.testing.assert_array_equal(Sw, Sw.T)
+    assert np.linalg.eigvalsh(Sw).min() > 0

@@ -16,7 +16,7 @@ from tether_ocp.linearization import LinearSystem
 from tether_ocp import prestabilised_mpc
 from tether_ocp.prestabilised_mpc import PrestabilisedMPC, sampled_lqr_gain, shrinking_blocks
 from tether_ocp.shrinking_mpc import ShrinkingHorizonMPC
-from tether_ocp.weights import TERMINAL_LIMITS, maneuver_weights
+from tether_ocp.weights import TERMINAL_LIMITS, maneuver_weights, target_weighted
 
 # Both QPs solved tightly with polishing: the two formulations then agree to ~1e-9 relative (measured); 1e-6
 # leaves margin for conditioning while any modelling error (a wrong block cost, a sign in the inner law, a
@@ -162,13 +162,12 @@ def test_first_qp_starts_from_the_nominal_plan(monkeypatch):
     Qb, R, S_f = maneuver_weights(model, eq.x, TERMINAL_LIMITS)
     target = np.isin(model.state_names, ["theta_1", "phi_1"])
     z_f = np.where(target, np.radians(2.0), 0.0)
-    w = np.where(target, np.sqrt(5.0), 1.0)
     x_min = np.where(np.isin(np.arange(model.nx), model.idx_eps_all), 0.0, -np.inf)
     Q_inner = 1e-3 * Qb
     att = [model.state_names.index(s) for s in ("Phi", "Theta", "Psi", "p", "q", "r")]
     Q_inner[att, att] = Qb[att, att]
     limits = ActuatorLimits.symmetric(np.radians([10.0] * 3))
-    make = lambda **kw: PrestabilisedMPC(lin, 1e-3 * Qb, R, 2.0 * w[:, None] * S_f * w[None, :], z_f, eq, 1000.0, 2.0, limits,  # noqa: E731
+    make = lambda **kw: PrestabilisedMPC(lin, 1e-3 * Qb, R, 2.0 * target_weighted(S_f, target, 5.0), z_f, eq, 1000.0, 2.0, limits,  # noqa: E731
                                          x_min, block=17, inner_weights=(Q_inner, R), **kw)
     span = 2 * np.radians(10.0)
     for dtheta in (0.0, 5.0):

@@ -67,11 +67,15 @@ def test_initial_state_is_the_papers_impulse_at_the_nominal_draw():
     np.testing.assert_allclose(R.initial_state(m, eq.x, NOMINAL, 0.5) - eq.x, 0.5 * (paper_perturbed_state(m, eq.x) - eq.x), rtol=1e-9, atol=1e-15)
 
 
+def nominal_record(controller: str) -> dict:
+    """The record of the study's first case flown by `controller` on the nominal truth (a 1 % impulse)."""
+    case = R.study_cases(R.Config(n_samples=1))[0]
+    return R.case_record(replace(case, controller=controller, values=tuple(NOMINAL.items())))
+
+
 def test_maneuver_case_nominal_truth_meets_the_target():
     # the saturated terminal LQ law on the nominal truth (a 1 % impulse) meets maneuver 1 (the ablation's case, ~0.04 deg miss)
-    case = R.study_cases(R.Config(n_samples=1))[0]
-    case = replace(case, controller="M1 LQ saturated", values=tuple(NOMINAL.items()))
-    rec = R.case_record(case)
+    rec = nominal_record("M1 LQ saturated")
     assert rec["completed"] and rec["success"], rec["message"]
     assert rec["miss"] < 0.1 and rec["peak_u"] == pytest.approx(10.0)
 
@@ -79,9 +83,7 @@ def test_maneuver_case_nominal_truth_meets_the_target():
 def test_mpc_case_nominal_truth_meets_the_target():
     # the ablation's pre-stabilised MPC (its terminal weight with the target states 5 x more) on the nominal truth (a 1 %
     # impulse) meets maneuver 1 within the limits and eps >= 0 (the ablation flies it from the equilibrium with a 0.005 deg miss)
-    case = R.study_cases(R.Config(n_samples=1))[0]
-    case = replace(case, controller="M1 MPC", values=tuple(NOMINAL.items()))
-    rec = R.case_record(case)
+    rec = nominal_record("M1 MPC")
     assert rec["completed"] and rec["success"], rec["message"]
     assert rec["miss"] < 0.1 and rec["peak_u"] <= 10.0 + 1e-9 and rec["min_eps_m"] > 0.0
 
@@ -97,9 +99,7 @@ def test_ocp_law_builds_the_ablations_case():
 def test_ocp_tvlqr_case_nominal_truth_meets_the_target():
     # the ablation's "OCP limits+slack" plan of maneuver 1 at +-10 deg, flown by its TVLQR on the nominal truth (a 1 %
     # impulse): on target (the ablation flies it from the equilibrium with a 0.029 deg miss) and within its limits
-    case = R.study_cases(R.Config(n_samples=1))[0]
-    case = replace(case, controller="M1 OCP + TVLQR", values=tuple(NOMINAL.items()))
-    rec = R.case_record(case)
+    rec = nominal_record("M1 OCP + TVLQR")
     assert rec["completed"] and rec["success"], rec["message"]
     assert rec["miss"] < 0.1 and rec["peak_u"] <= 10.0 + 1e-9 and rec["min_eps_m"] > 0.0
 

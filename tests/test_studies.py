@@ -194,7 +194,8 @@ def test_the_ablations_tvlqr_reference_leaves_a_replay_that_drifts_off_the_plan(
 
     mod = load("constraint_ablation")
     s = mod.setup("radial_reel_in", "thrust_200N")
-    knobs = mod.Case("radial_reel_in", "thrust_200N", "OCP limits+slack", 1.0, 20, "radau", 3, 2, 300, 2.0, 30, 0.25, 2.0, 5.0)
+    knobs = mod.Case("radial_reel_in", "thrust_200N", "OCP limits+slack", 1.0, 20, "radau", 3, 2, 300, mpc_dt=2.0, mpc_blocks=30,
+                     dt_output=0.25, mpc_terminal_scale=2.0, mpc_target_scale=5.0)
     res = solve_ocp(s.model, mod.ocp_spec(s, knobs, mod.ocp_constraints(s, True, True, False), warm=mod.warm_start(s, knobs, True)))
     assert res.success, res.message
     law, note = mod.tracking_law(s, res, s.limits)

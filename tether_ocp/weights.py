@@ -11,11 +11,13 @@ from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
-from .errors import ParameterError
+from .errors import ParameterError, ShapeError
 from .lqr import bryson
 from .model import TetherModel
+from .validation import as_float, as_matrix, check_square
 
-__all__ = ["StateLimits", "tether_weighted", "maneuver_weights", "max_state_vector", "DEFAULT_CONTROL_LIMITS", "max_control_vector", "TERMINAL_LIMITS"]
+__all__ = ["StateLimits", "tether_weighted", "maneuver_weights", "max_state_vector", "DEFAULT_CONTROL_LIMITS", "max_control_vector", "TERMINAL_LIMITS",
+           "target_weighted"]
 
 
 @dataclass(frozen=True)
@@ -159,3 +161,32 @@ def maneuver_weights(model: TetherModel, x_eq: np.ndarray, terminal: StateLimits
     """
     Qb, R = bryson(max_state_vector(model, x_eq), max_control_vector(model))
     return Qb, R, np.diag(1.0 / max_state_vector(model, x_eq, terminal) ** 2)
+
+
+def target_weighted(S: np.ndarray, target: np.ndarray, scale: float) -> np.ndarray:
+    """`S` with the `target` states weighted `scale` times more: their rows and columns times ``√scale``.
+
+    ``W S W`` with ``W = diag(√scale on the target states, 1 elsewhere)``: the target states' diagonal
+    entries are ``scale`` times larger, their cross terms with the other states ``√scale`` times, and
+    ``S`` stays symmetric positive semidefinite. The ablation's MPC uses it on its terminal weight
+    (``Config.mpc_target_scale``).
+
+    Parameters
+    ----------
+    S : array_like, shape (n, n)
+        A weight (units of the cost per state product).
+    target : array_like of bool, shape (n,)
+        Which states are weighted more.
+    scale : float
+        Factor on the target states' diagonal (dimensionless), > 0.
+
+    Returns
+    -------
+    ndarray, shape (n, n)
+    """
+    S = check_square("S", as_matrix("S", S))
+    mask = np.asarray(target)
+    if mask.dtype != bool or mask.shape != (S.shape[0],):
+        raise ShapeError(f"`target` must be a boolean array of shape ({S.shape[0]},); got {mask.dtype} of shape {mask.shape}.")
+    w = np.where(mask, np.sqrt(as_float("scale", scale, positive=True)), 1.0)
+    return w[:, None] * S * w[None, :]
